@@ -1,0 +1,4 @@
+# Motor type (SPEC Eqs. 1-3); see mmtorchrl/physics/motors.py.
+name: full_control
+R: 1.0            # turning radius in a, w_max = v_max / R (full-control default R = 1)
+max_steps: 100   # SPEC maxStep for this motor type

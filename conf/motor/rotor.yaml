@@ -1,0 +1,4 @@
+# Motor type (SPEC Eqs. 1-3); see mmtorchrl/physics/motors.py.
+name: rotor
+R: 3.0            # turning radius in a, w_max = v_max / R (rotor R in {1, 3, 5})
+max_steps: 100   # SPEC maxStep for this motor type

@@ -1,0 +1,3 @@
+# No obstacles; the sensor image is all zeros.
+name: free_space
+periodic: false   # ignored in free space

@@ -1,0 +1,59 @@
+"""Tasks and rewards (SPEC 'Tasks and rewards').
+
+Everything that depends on the goal is one pure function of (pose, desired goal, time):
+`goal_outcome`. The env calls it after every step and hindsight relabelling calls it on stored
+transitions with a new goal, so relabelled rewards, done flags and local-frame targets can never
+drift from what the env would have produced.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from ..physics.motors import ConfigError
+from ..physics.sensor import local_target
+
+TASKS = ("navigation", "localization", "timed_arrival")
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str = "navigation"
+    threshold: float = 1.0  # arrival radius in a (Euclidean, strict <)
+    T_c: float = 5.0  # timed arrival: earliest allowed arrival time in tau
+    target_range: float = 30.0  # local target projected onto this radius
+
+    def __post_init__(self):
+        if self.name not in TASKS:
+            raise ConfigError(f"task: unknown task {self.name!r}; allowed: {', '.join(TASKS)}")
+        if not self.threshold > 0:
+            raise ConfigError(f"task.threshold: arrival radius must be > 0, got {self.threshold!r}")
+        if not self.T_c >= 0:
+            raise ConfigError(f"task.T_c: arrival time constraint must be >= 0, got {self.T_c!r}")
+        if not self.target_range > 0:
+            raise ConfigError(f"task.target_range: must be > 0, got {self.target_range!r}")
+
+    @property
+    def terminates_on_arrival(self) -> bool:
+        return self.name != "localization"
+
+
+def goal_outcome(pose: torch.Tensor, desired_goal: torch.Tensor, time: torch.Tensor, task: TaskSpec):
+    """Reward, termination and local-frame target for motors at `pose` (..., 3) aiming at
+    `desired_goal` (..., 2) at elapsed time `time` (..., 1), all after the step.
+
+    navigation:    reward 1 and terminated when |r - r_T| < threshold, else 0.
+    localization:  same reward, never terminated (the motor has to stay).
+    timed_arrival: arrival at t >= T_c gives +1, before T_c gives -1; terminated either way.
+    Returns (reward (..., 1) float, terminated (..., 1) bool, target (..., 2)).
+    """
+    dist = (pose[..., :2] - desired_goal).norm(dim=-1, keepdim=True)
+    arrived = dist < task.threshold
+    if task.name == "timed_arrival":
+        on_time = time >= task.T_c - 1e-6
+        reward = torch.where(arrived, torch.where(on_time, 1.0, -1.0), 0.0).to(pose.dtype)
+    else:
+        reward = arrived.to(pose.dtype)
+    terminated = arrived if task.terminates_on_arrival else torch.zeros_like(arrived)
+    return reward, terminated, local_target(pose, desired_goal, task.target_range)

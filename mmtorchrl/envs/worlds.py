@@ -1,0 +1,68 @@
+"""Worlds: free space, the paper's channels, or a map file; and start/target sampling."""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from ..physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
+from ..physics.motors import ConfigError
+
+WORLDS = ("free_space", "square_channel", "cross_channel")
+
+
+def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
+    """None for free space, else a prepared ObstacleMap."""
+    if not isinstance(world, str) or not world:
+        raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {world!r}")
+    if world == "free_space":
+        return None
+    if world == "square_channel":
+        grid = square_channel(periodic)
+    elif world == "cross_channel":
+        grid = cross_channel(periodic)
+    elif world.lower().endswith((".png", ".npy")) or "/" in world or "." in world:
+        grid = load_map(world)
+    else:
+        raise ConfigError(f"world: unknown world {world!r}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
+    return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
+
+
+def world_size(omap: ObstacleMap | None) -> float:
+    """S_m of the curriculum (SPEC Eq. 8): 100a in free space, else the map's larger side."""
+    return 100.0 if omap is None else float(max(omap.shape))
+
+
+def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min_distance: float,
+                      generator: torch.Generator, device, tries: int = 32):
+    """Start poses (n, 3) and goals (n, 2) in free space, goals at distance in
+    [min_distance, max(max_distance, min_distance)] from the start (uniform in distance and
+    direction). In a map, starts are uniform over the points where a motor fits and goals are
+    rejection-sampled there (a motor whose `tries` candidates all miss gets a random valid goal)."""
+    f = dict(device=device, generator=generator)
+    theta = (torch.rand(n, **f) * 2 - 1) * math.pi
+    hi = max(float(max_distance), float(min_distance))
+
+    def offsets(shape):
+        d = min_distance + (hi - min_distance) * torch.rand(shape, **f)
+        phi = (torch.rand(shape, **f) * 2 - 1) * math.pi
+        return torch.stack([d * torch.cos(phi), d * torch.sin(phi)], -1)
+
+    if omap is None:
+        start = torch.zeros(n, 2, device=device)
+        goal = start + offsets((n,))
+        return torch.cat([start, theta[:, None]], -1), goal
+    pts = omap.free_points(CONTACT)
+    cell = 1.0 / omap.res
+    def random_valid(k):
+        idx = torch.randint(len(pts), (k,), **f)
+        return pts[idx] + (torch.rand(k, 2, **f) - 0.5) * cell
+    start = random_valid(n)
+    cand = start[:, None, :] + offsets((n, tries))
+    ok = omap.clearance_at(cand) >= CONTACT
+    first = torch.argmax(ok.to(torch.int8), dim=1)
+    goal = cand[torch.arange(n, device=device), first]
+    miss = ~ok.any(dim=1)
+    if miss.any():
+        goal[miss] = random_valid(int(miss.sum()))
+    return torch.cat([start, theta[:, None]], -1), goal

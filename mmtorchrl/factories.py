@@ -1,0 +1,46 @@
+"""Factories that build package objects from the Hydra config."""
+from __future__ import annotations
+
+from .physics.motors import ConfigError
+
+
+def _get(cfg, path: str, default=...):
+    node = cfg
+    for part in path.split("."):
+        try:
+            node = node[part]
+        except Exception:
+            if default is not ...:
+                return default
+            raise ConfigError(f"{path}: missing from the config") from None
+    return node
+
+
+def make_env(cfg, **overrides):
+    """MotorEnv from the composed config (groups motor, world, task and the env node).
+
+    `overrides` replace MotorEnv keyword arguments (e.g. num_envs=1 for an evaluation env).
+    """
+    from .envs import MotorEnv
+
+    kw = dict(
+        motor=_get(cfg, "motor.name"),
+        R=_get(cfg, "motor.R", None),
+        world=_get(cfg, "world.name"),
+        periodic=bool(_get(cfg, "world.periodic", False)),
+        task=_get(cfg, "task.name"),
+        threshold=float(_get(cfg, "task.threshold", 1.0)),
+        T_c=float(_get(cfg, "task.T_c", 5.0)),
+        num_envs=_get(cfg, "env.num_envs", 1),
+        lam=_get(cfg, "env.lam", None),
+        brownian=bool(_get(cfg, "env.brownian", True)),
+        translational_noise=_get(cfg, "env.translational_noise", None),
+        rotational_noise=_get(cfg, "env.rotational_noise", None),
+        max_steps=_get(cfg, "env.max_steps", _get(cfg, "motor.max_steps", 100)),
+        sensor_size=_get(cfg, "env.sensor_size", 30),
+        device=_get(cfg, "env.device", "cpu"),
+        seed=_get(cfg, "env.seed", 0),
+        backend=_get(cfg, "env.backend", "auto"),
+    )
+    kw.update(overrides)
+    return MotorEnv(**kw)

@@ -1,0 +1,214 @@
+"""Obstacle maps: the paper's square and cross channels (SPEC 'Channels'), user maps from
+PNG/NPY files, and the precomputed lookups the kernels use.
+
+Convention (SPEC): map[i, j] = 1 is an obstacle pixel centred at (x, y) = (i, j); pixel size 1a;
+x runs across a channel (first index), y along it (second index). Outside the map is obstacle,
+except along y in a periodic map, which repeats with period W (its number of columns).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .motors import ConfigError
+
+CONTACT = 2.0  # centre-to-centre distance at which motor (radius a) touches a pixel sphere (radius a)
+CUTOFF = 2.5  # Eq. 7 force cut-off (exp(-16) beyond)
+CLEARANCE_CAP = 3.5  # clearance grid saturates here: only "is it > CUTOFF / >= CONTACT" is ever asked
+
+_CROSS_SHAPE = np.array(
+    [[int(c) for c in row] for row in
+     ["1100000011", "1110000111", "0111111110"] + ["0011111100"] * 4 + ["0111111110", "1110000111", "1100000011"]],
+    dtype=np.uint8,
+)
+
+
+def square_channel(periodic: bool = False) -> np.ndarray:
+    """SPEC square channel: 29 px wide, 9x9 squares in three zig-zag lanes, period 32 along y.
+
+    Finite: 109 px long with 2-px end walls. Periodic: one 32-px period (columns as in the
+    finite channel modulo 32), meant to be tiled along y.
+    """
+    length = 32 if periodic else 109
+    m = np.zeros((29, length), dtype=np.uint8)
+    m[0:2, :] = 1
+    m[27:29, :] = 1
+    for start in range(2, length, 32):
+        m[2:11, start:start + 9] = 1  # top lane rows 2-10
+        m[18:27, start:start + 9] = 1  # bottom lane rows 18-26
+    for start in range(18, length, 32):
+        m[10:19, start:start + 9] = 1  # middle lane rows 10-18
+    if not periodic:
+        m[:, 0:2] = 1
+        m[:, length - 2:] = 1
+    return m
+
+
+def cross_channel(periodic: bool = False) -> np.ndarray:
+    """SPEC cross channel: 32 px wide, 10x10 concave shapes in three lanes, period 36 along y.
+
+    Finite: 122 px long (4 top shapes) with 2-px end walls. Periodic: one 36-px period.
+    """
+    length = 36 if periodic else 122
+    m = np.zeros((32, length), dtype=np.uint8)
+    m[0:2, :] = 1
+    m[30:32, :] = 1
+
+    def stamp(r0, c0):
+        w = min(10, length - c0)
+        if w > 0:
+            m[r0:r0 + 10, c0:c0 + w] |= _CROSS_SHAPE[:, :w]
+
+    for start in range(2, length, 36):
+        stamp(2, start)  # top lane rows 2-11
+        stamp(20, start)  # bottom lane rows 20-29
+    for start in range(20, length, 36):
+        stamp(10, start)  # middle lane rows 10-19
+    if not periodic:
+        m[:, 0:2] = 1
+        m[:, length - 2:] = 1
+    return m
+
+
+def load_map(path: str) -> np.ndarray:
+    """Binary map from a .npy or .png file (nonzero = obstacle), validated."""
+    if not os.path.isfile(path):
+        raise ConfigError(f"world: map file {path!r} not found (expected a .png or .npy file, or one of "
+                          "free_space, square_channel, cross_channel)")
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        if ext == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        elif ext == ".png":
+            from PIL import Image
+
+            img = Image.open(path)
+            arr = np.asarray(img.convert("L"))
+        else:
+            raise ConfigError(f"world: map file {path!r} has unsupported extension {ext!r}; allowed: .png, .npy")
+    except ConfigError:
+        raise
+    except Exception as exc:  # corrupt file
+        raise ConfigError(f"world: map file {path!r} could not be read ({type(exc).__name__}: {exc})") from None
+    return validate_map(arr, name=path)
+
+
+def validate_map(arr, name: str = "map") -> np.ndarray:
+    arr = np.asarray(arr)
+    if arr.ndim != 2 or min(arr.shape) < 1:
+        raise ConfigError(f"world: map {name!r} must be a 2-D array (H, W), got shape {arr.shape}")
+    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+        raise ConfigError(f"world: map {name!r} must be numeric (nonzero = obstacle), got dtype {arr.dtype}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"world: map {name!r} contains NaN or inf")
+    return (arr != 0).astype(np.uint8)
+
+
+@dataclass
+class ObstacleMap:
+    """A map prepared for the kernels.
+
+    grid:      (H, W) uint8 on `device`, the map itself (env.obstacle_map).
+    padded:    (H + 2p, W + 2p) uint8: obstacles (1) outside the map, or the wrapped map along y
+               when periodic; p = pad is enough for the 5x5 force window and the sensor crop.
+    clearance: (H*s, W*s) float, a lower bound of the distance from any point of each 1/s-sized
+               cell to the nearest obstacle pixel centre, capped at CLEARANCE_CAP.
+    """
+
+    grid: torch.Tensor
+    padded: torch.Tensor
+    pad: int
+    periodic: bool
+    clearance: torch.Tensor
+    res: int
+
+    @property
+    def shape(self):
+        return tuple(self.grid.shape)
+
+    def to(self, device) -> "ObstacleMap":
+        return ObstacleMap(self.grid.to(device), self.padded.to(device), self.pad, self.periodic,
+                           self.clearance.to(device), self.res)
+
+    # ---- lookups -------------------------------------------------------------------------
+    def wrap_y(self, y: torch.Tensor) -> torch.Tensor:
+        return torch.remainder(y, self.grid.shape[1]) if self.periodic else y
+
+    def in_bounds(self, xy: torch.Tensor) -> torch.Tensor:
+        H, W = self.grid.shape
+        ok = (xy[..., 0] >= -0.5) & (xy[..., 0] < H - 0.5)
+        if not self.periodic:
+            ok = ok & (xy[..., 1] >= -0.5) & (xy[..., 1] < W - 0.5)
+        return ok & torch.isfinite(xy).all(-1)
+
+    def clearance_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Clearance lower bound at points xy (..., 2); 0 outside the map."""
+        H, W = self.grid.shape
+        s = self.res
+        x = xy[..., 0]
+        y = self.wrap_y(xy[..., 1])
+        ci = torch.floor((x + 0.5) * s).clamp(0, H * s - 1).long()
+        cj = torch.floor((y + 0.5) * s).clamp(0, W * s - 1).long()
+        c = self.clearance[ci, cj]
+        return torch.where(self.in_bounds(xy), c, torch.zeros_like(c))
+
+    def free_points(self, min_clearance: float = CONTACT) -> torch.Tensor:
+        """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2)."""
+        s = self.res
+        idx = torch.nonzero(self.clearance >= min_clearance + 0.5 / s * math.sqrt(2.0))
+        return (idx.to(torch.float32) + 0.5) / s - 0.5
+
+
+def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 4, device="cpu") -> ObstacleMap:
+    """Precompute padding and the clearance grid for a binary map (numpy or tensor)."""
+    g = torch.as_tensor(np.asarray(grid), dtype=torch.uint8)
+    H, W = g.shape
+    # Sensor samples lie within (W-1)/2 * sqrt(2) of the motor; the force window within 2 (+rounding).
+    pad = max(4, int(math.ceil((sensor_size - 1) / 2 * math.sqrt(2.0))) + 2)
+    if periodic:
+        reps = int(math.ceil(pad / W))
+        tiled = torch.cat([g] * (2 * reps + 1), dim=1)
+        c0 = reps * W - pad
+        mid = tiled[:, c0:c0 + W + 2 * pad]
+        padded = torch.ones(H + 2 * pad, W + 2 * pad, dtype=torch.uint8)
+        padded[pad:pad + H, :] = mid
+    else:
+        padded = torch.ones(H + 2 * pad, W + 2 * pad, dtype=torch.uint8)
+        padded[pad:pad + H, pad:pad + W] = g
+    clearance = _clearance_grid(padded, pad, H, W, res)
+    if not bool((clearance >= CONTACT + 0.5 / res * math.sqrt(2.0)).any()):
+        raise ConfigError("world: map has no free space where a motor (radius 1a) fits: "
+                          "it needs a point at least 2a from every obstacle pixel centre")
+    return ObstacleMap(g.to(device), padded.to(device), pad, periodic, clearance.to(device), res)
+
+
+def _clearance_grid(padded: torch.Tensor, pad: int, H: int, W: int, res: int) -> torch.Tensor:
+    """Distance from each fine-cell centre to the nearest obstacle pixel centre, minus the fine
+    cell's half-diagonal (so it bounds every point of the cell), capped at CLEARANCE_CAP.
+
+    Only pixels within +-4 of the containing pixel are examined: they include every obstacle
+    pixel closer than 3.5 (= CLEARANCE_CAP) to the cell centre.
+    """
+    s = res
+    k = torch.arange(H * s, dtype=torch.float32)
+    l = torch.arange(W * s, dtype=torch.float32)
+    qx = (k + 0.5) / s - 0.5  # fine-cell centre coordinates
+    qy = (l + 0.5) / s - 0.5
+    pi = torch.floor(qx + 0.5).long()  # containing pixel
+    pj = torch.floor(qy + 0.5).long()
+    best = torch.full((H * s, W * s), CLEARANCE_CAP + 1.0)
+    r = 4
+    for di in range(-r, r + 1):
+        ii = pi + di
+        dx2 = (ii.float() - qx) ** 2
+        rows = padded[ii + pad]  # (H*s, W+2p)
+        for dj in range(-r, r + 1):
+            jj = pj + dj
+            occ = rows[:, jj + pad].bool()  # (H*s, W*s)
+            d = torch.sqrt(dx2[:, None] + ((jj.float() - qy) ** 2)[None, :])
+            best = torch.where(occ, torch.minimum(best, d), best)
+    return (best - 0.5 / s * math.sqrt(2.0)).clamp(min=0.0, max=CLEARANCE_CAP)
