@@ -1,0 +1,172 @@
+"""MotorEnv: specs, tasks, resets, collector, seeding, devices."""
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from mmtorchrl.envs import MotorEnv, TaskSpec, goal_outcome
+from mmtorchrl.physics import is_valid_position
+
+MOTORS = ["full_control", "rotor", "translator"]
+WORLDS = ["free_space", "square_channel", "cross_channel"]
+TASKS = ["navigation", "localization", "timed_arrival"]
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("world", WORLDS)
+@pytest.mark.parametrize("motor", MOTORS)
+def test_check_env_specs_every_combination(motor, world, task):
+    env = MotorEnv(motor=motor, world=world, task=task, num_envs=3, seed=1)
+    check_env_specs(env, seed=0)
+    assert env.action_spec.shape == (3, 2 if motor == "full_control" else 1)
+    assert (env.obstacle_map is None) == (world == "free_space")
+
+
+def test_documented_interface():
+    env = MotorEnv(motor="rotor", R=3.0, world="square_channel", task="navigation",
+                   num_envs=256, lam=None, brownian=True, max_steps=100, device="cpu", seed=0)
+    td = env.reset()
+    td["action"] = env.action_spec.rand()
+    td = env.step(td)
+    assert td["next", "pose"].shape == (256, 3)
+    assert torch.equal(td["next", "achieved_goal"], td["next", "pose"][:, :2])
+    assert td["next", "desired_goal"].shape == (256, 2)
+    assert td["next", "sensor"].shape == (256, 1, 30, 30)
+    assert env.params.D_t == pytest.approx(1.33)
+    assert is_valid_position(env.prepared_map, td["next", "pose"][:, :2]).all()
+
+
+def test_goal_outcome_rewards_per_task():
+    pose = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    goal = torch.zeros(3, 2)
+    early, late = torch.full((3, 1), 1.0), torch.full((3, 1), 6.0)
+    r, term, _ = goal_outcome(pose, goal, early, TaskSpec("navigation"))
+    assert r.squeeze().tolist() == [1.0, 1.0, 0.0] and term.squeeze().tolist() == [True, True, False]
+    r, term, _ = goal_outcome(pose, goal, early, TaskSpec("localization"))
+    assert r.squeeze().tolist() == [1.0, 1.0, 0.0] and not term.any()
+    r, term, _ = goal_outcome(pose, goal, early, TaskSpec("timed_arrival", T_c=5.0))
+    assert r.squeeze().tolist() == [-1.0, -1.0, 0.0] and term.squeeze().tolist() == [True, True, False]
+    r, _, _ = goal_outcome(pose, goal, late, TaskSpec("timed_arrival", T_c=5.0))
+    assert r.squeeze().tolist() == [1.0, 1.0, 0.0]
+    # boundary: exactly at the threshold is not arrived (strict <)
+    r, _, _ = goal_outcome(torch.tensor([[1.0, 0.0, 0.0]]), torch.zeros(1, 2), early[:1], TaskSpec("navigation"))
+    assert r.item() == 0.0
+
+
+def test_navigation_episode_ends_on_arrival_and_truncates_at_max_steps():
+    env = MotorEnv(motor="full_control", num_envs=2, brownian=False, max_steps=7, seed=0)
+    td = env.reset(TensorDict(pose=torch.zeros(2, 3), desired_goal=torch.tensor([[4.5, 0.0], [0.0, 50.0]]),
+                              batch_size=[2]), set_state=True)
+    dones = []
+    for k in range(7):
+        td["action"] = torch.tensor([[0.0, 1.0], [0.0, 0.0]])
+        out = env.step(td)
+        dones.append((out["next", "terminated"].squeeze(-1).tolist(), out["next", "truncated"].squeeze(-1).tolist(),
+                      out["next", "reward"].squeeze(-1).tolist()))
+        td = out["next"]
+    # motor 0 advances 2a per step: |x - 4.5| < 1 at step 2 (x = 4)
+    assert dones[1] == ([True, False], [False, False], [1.0, 0.0])
+    assert [d[1][1] for d in dones] == [False] * 6 + [True]  # motor 1 truncated exactly at max_steps
+    assert td["time"][1].item() == pytest.approx(0.7)
+
+
+def test_timed_arrival_observes_time_and_penalises_early_arrival():
+    env = MotorEnv(motor="full_control", task="timed_arrival", num_envs=1, brownian=False, seed=0)
+    td = env.reset(TensorDict(pose=torch.zeros(1, 3), desired_goal=torch.tensor([[2.0, 0.0]]), batch_size=[1]),
+                   set_state=True)
+    td["action"] = torch.tensor([[0.0, 1.0]])
+    out = env.step(td)
+    assert out["next", "reward"].item() == -1.0 and out["next", "done"].item()
+    assert out["next", "time"].item() == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("world", ["free_space", "square_channel"])
+def test_reset_samples_valid_starts_and_goals_within_max_distance(world):
+    env = MotorEnv(motor="rotor", world=world, num_envs=512, seed=3)
+    env.max_target_distance = 10.0
+    td = env.reset()
+    d = (td["desired_goal"] - td["pose"][:, :2]).norm(dim=-1)
+    assert (d >= 1.0 - 1e-5).all() and (d <= 10.0 + 1e-4).all()
+    assert d.std() > 1.0  # spread, not a constant
+    if env.prepared_map is not None:
+        assert is_valid_position(env.prepared_map, td["pose"][:, :2]).all()
+        assert is_valid_position(env.prepared_map, td["desired_goal"]).all()
+    assert not td["done"].any()
+
+
+def test_partial_reset_only_touches_masked_envs():
+    env = MotorEnv(motor="full_control", world="square_channel", num_envs=6, seed=0)
+    td = env.reset()
+    td["action"] = env.action_spec.rand()
+    td = env.step(td)["next"]
+    before = td.clone()
+    mask = torch.tensor([True, False, True, False, False, False])[:, None]
+    td.set("_reset", mask)
+    after = env.reset(td)
+    keep = ~mask.squeeze(-1)
+    assert torch.equal(after["pose"][keep], before["pose"][keep])
+    assert torch.equal(after["step_count"][keep], before["step_count"][keep])
+    assert (after["step_count"][mask.squeeze(-1)] == 0).all()
+
+
+def test_same_seed_same_rollout_and_different_seed_differs():
+    def roll(seed):
+        env = MotorEnv(motor="full_control", world="square_channel", num_envs=8, seed=seed)
+        torch.manual_seed(0)  # the random policy of rollout() uses the global generator
+        return env.rollout(20, break_when_any_done=False)["next", "pose"]
+
+    assert torch.equal(roll(5), roll(5))
+    assert not torch.equal(roll(5), roll(6))
+
+
+def test_works_inside_torchrl_collector_and_keeps_every_motor_busy():
+    from torchrl.collectors import Collector
+
+    env = MotorEnv(motor="full_control", num_envs=16, max_steps=10, seed=0)
+    env.max_target_distance = 3.0
+    col = Collector(env, None, frames_per_batch=16 * 25, total_frames=16 * 50)
+    n_batches = 0
+    for batch in col:
+        n_batches += 1
+        assert batch.shape == (16, 25)
+        sc = batch["step_count"]
+        assert sc.max() <= 9  # truncation at 10 steps -> reset
+        assert (batch["next", "done"].sum(dim=1) >= 2).all()  # every motor finished >= 2 episodes
+        # after each done the next root step_count restarts at 0
+        done = batch["next", "done"][:, :-1, 0]
+        assert (sc[:, 1:, 0][done] == 0).all()
+    col.shutdown()
+    assert n_batches == 2
+
+
+def test_localization_never_terminates_and_max_steps_none_never_truncates():
+    env = MotorEnv(motor="full_control", task="localization", num_envs=4, max_steps=None, seed=0)
+    td = env.reset(TensorDict(pose=torch.zeros(4, 3), desired_goal=torch.zeros(4, 2), batch_size=[4]), set_state=True)
+    rewards = []
+    for _ in range(300):
+        td["action"] = torch.zeros(4, 2)  # no propulsion: the motor just diffuses around the target
+        out = env.step(td)
+        assert not out["next", "done"].any()
+        rewards.append(out["next", "reward"])
+        td = out["next"]
+    frac = torch.cat(rewards).mean().item()
+    assert 0.05 < frac < 0.9  # in and out of the 1a circle by diffusion
+
+
+def test_reset_to_a_pose_inside_an_obstacle_is_refused():
+    from mmtorchrl import ConfigError
+
+    env = MotorEnv(world="square_channel", num_envs=1)
+    with pytest.raises(ConfigError, match="inside an obstacle"):
+        env.reset(TensorDict(pose=torch.tensor([[5.0, 5.0, 0.0]]), desired_goal=torch.zeros(1, 2), batch_size=[1]),
+                  set_state=True)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+@pytest.mark.parametrize("world", ["free_space", "square_channel"])
+def test_runs_on_cuda(world):
+    env = MotorEnv(motor="rotor", world=world, num_envs=64, device="cuda")
+    r = env.rollout(5)
+    assert r.device.type == "cuda" and torch.isfinite(r["next", "pose"]).all()

@@ -1,0 +1,98 @@
+"""Motors driven at walls never end up inside an obstacle or beyond a wall, never NaN/inf."""
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from mmtorchrl.physics import channel_step, cross_channel, make_motor_params, prepare_map, square_channel
+from mmtorchrl.physics.maps import CONTACT
+from mmtorchrl.physics.obstacles import CONTACT_TOL
+
+
+def _check_valid(omap, pose):
+    assert torch.isfinite(pose).all()
+    grid = omap.grid
+    H, W = grid.shape
+    x, y = pose[:, 0], pose[:, 1]
+    yw = torch.remainder(y, W) if omap.periodic else y
+    assert ((x >= -0.5) & (x < H - 0.5)).all(), "motor left the map across a wall"
+    if not omap.periodic:
+        assert ((yw >= -0.5) & (yw < W - 0.5)).all()
+    ci = torch.floor(x + 0.5).long()
+    cj = torch.floor(yw + 0.5).long().clamp(0, W - 1)
+    assert (grid[ci, cj] == 0).all(), "motor centre inside an obstacle pixel"
+    # independent brute-force distance to every obstacle pixel centre near the motor
+    obs = torch.nonzero(torch.as_tensor(grid)).double()
+    d = torch.cdist(torch.stack([x, yw], -1).double(), obs).min(dim=1).values
+    if not omap.periodic:
+        assert (d >= CONTACT - CONTACT_TOL - 1e-6).all(), d.min()
+
+
+@pytest.mark.parametrize("make", [square_channel, cross_channel], ids=["square", "cross"])
+@pytest.mark.parametrize("lam", [0.18, 1.0, 2.0])
+def test_motors_driven_at_walls_stay_outside_obstacles(make, lam):
+    """1000 motors x 100 control steps = 1e5 motor-steps, full speed with random steering, so
+    motors keep hitting walls and obstacle corners (numba backend, the CPU default)."""
+    omap = prepare_map(make(), sensor_size=30)
+    p = make_motor_params("full_control", lam=lam)
+    g = torch.Generator().manual_seed(int(lam * 100))
+    n = 1000
+    pts = omap.free_points()
+    pose = torch.cat([pts[torch.randint(len(pts), (n,), generator=g)],
+                      (torch.rand(n, 1, generator=g) * 2 - 1) * math.pi], 1)
+    v = torch.full((n,), p.v_max)
+    contacts = 0
+    for _ in range(100):
+        w = (torch.rand(n, generator=g) * 2 - 1) * p.w_max
+        pose = channel_step(pose, w, v, p, omap, generator=g)
+        contacts += int((omap.clearance_at(pose[:, :2]) < 2.3).sum())
+        _check_valid(omap, pose)
+    assert contacts > 1000  # the test really drove motors into the walls
+
+
+@pytest.mark.parametrize("lam", [0.18, 2.0])
+def test_torch_backend_also_keeps_motors_out(lam):
+    omap = prepare_map(square_channel(), sensor_size=30)
+    p = make_motor_params("rotor", R=1.0, lam=lam)
+    g = torch.Generator().manual_seed(7)
+    n = 200
+    pts = omap.free_points()
+    pose = torch.cat([pts[torch.randint(len(pts), (n,), generator=g)], torch.zeros(n, 1)], 1)
+    for _ in range(20):
+        w = (torch.rand(n, generator=g) * 2 - 1) * p.w_max
+        pose = channel_step(pose, w, torch.full((n,), p.v_max), p, omap, generator=g, backend="torch")
+        _check_valid(omap, pose)
+
+
+def test_periodic_channel_runs_past_one_period_and_stays_valid():
+    omap = prepare_map(square_channel(periodic=True), periodic=True, sensor_size=30)
+    p = make_motor_params("full_control", lam=1.0)
+    g = torch.Generator().manual_seed(8)
+    n = 300
+    # columns 27-33 are open across the whole channel: start there, at the period boundary
+    pose = torch.tensor([[14.0, 30.0, 0.0]]).repeat(n, 1)
+    pose[:, 2] = (torch.rand(n, generator=g) * 2 - 1) * math.pi
+    for _ in range(150):
+        w = (torch.rand(n, generator=g) * 2 - 1) * p.w_max
+        pose = channel_step(pose, w, torch.full((n,), p.v_max), p, omap, generator=g)
+        _check_valid(omap, pose)
+    # motors crossed into the neighbouring periods (beyond the stored 32 columns, both ways)
+    assert pose[:, 1].max() > 36 and pose[:, 1].min() < 26
+
+
+def test_thin_user_map_walls_hold_at_high_noise():
+    grid = np.zeros((40, 40), dtype=np.uint8)
+    grid[20, 5:35] = 1  # a one-pixel line
+    omap = prepare_map(grid, sensor_size=10)
+    p = make_motor_params("translator", lam=2.0)
+    g = torch.Generator().manual_seed(9)
+    n = 500
+    pose = torch.tensor([[15.0, 20.0, 0.0]]).repeat(n, 1)
+    below = pose[:, 0] < 20
+    for _ in range(50):
+        pose = channel_step(pose, torch.zeros(n), torch.full((n,), p.v_max), p, omap, generator=g)
+        _check_valid(omap, pose)
+    # nobody tunnelled through the line while it stood between them and the other side
+    crossed = (pose[:, 0] > 20) & (pose[:, 1] > 8) & (pose[:, 1] < 32)
+    assert below.all() and crossed.float().mean() < 0.5
