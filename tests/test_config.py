@@ -1,0 +1,101 @@
+"""Hydra config groups compose, and every bad input gets a one-line error naming the field."""
+import os
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from mmtorchrl import ConfigError, make_env
+from mmtorchrl.envs import MotorEnv
+
+CONF = os.path.join(os.path.dirname(__file__), "..", "conf")
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("task", ["navigation", "localization", "timed_arrival"])
+@pytest.mark.parametrize("world", ["free_space", "square_channel", "cross_channel"])
+@pytest.mark.parametrize("motor", ["full_control", "rotor", "translator"])
+def test_every_group_composes_into_an_env(motor, world, task):
+    cfg = _cfg(f"motor={motor}", f"world={world}", f"task={task}", "env.num_envs=2")
+    env = make_env(cfg)
+    assert (env.motor, env.world, env.task.name) == (motor, world, task)
+    assert env.max_steps == (500 if motor == "translator" else 100)
+    assert env.num_envs == 2
+
+
+def test_sweep_values_reach_the_env():
+    env = make_env(_cfg("motor=rotor", "motor.R=5", "env.lam=0.434", "world=cross_channel", "world.periodic=true"))
+    assert env.params.R == 5 and env.params.lam == pytest.approx(0.434) and env.periodic
+    assert env.obstacle_map.shape == (32, 36)
+
+
+def test_user_map_from_png_and_npy(tmp_path):
+    from PIL import Image
+
+    grid = np.zeros((20, 30), dtype=np.uint8)
+    grid[:2] = grid[-2:] = 1
+    grid[8:12, 10:14] = 1
+    np.save(tmp_path / "m.npy", grid)
+    Image.fromarray(grid * 255).save(tmp_path / "m.png")
+    for f in ("m.npy", "m.png"):
+        env = make_env(_cfg("world=map", f"world.name={tmp_path / f}", "env.num_envs=4"))
+        assert env.obstacle_map.shape == (20, 30)
+        assert np.array_equal(env.obstacle_map.numpy(), grid)
+        env.rollout(3)
+
+
+def _bad_files(tmp_path):
+    (tmp_path / "corrupt.png").write_bytes(b"not a png at all")
+    np.save(tmp_path / "cube.npy", np.zeros((3, 3, 3)))
+    np.save(tmp_path / "full.npy", np.ones((10, 10)))
+    (tmp_path / "map.txt").write_text("0 1")
+    return tmp_path
+
+
+BAD = [
+    (dict(motor="hovercraft"), "motor", "full_control, rotor, translator"),
+    (dict(R=0.0), "motor.R", "> 0"),
+    (dict(R=-3.0), "motor.R", "> 0"),
+    (dict(lam=-0.1), "env.lam", ">= 0"),
+    (dict(sensor_size=1), "env.sensor_size", ">= 2"),
+    (dict(task="racing"), "task", "navigation, localization, timed_arrival"),
+    (dict(world="moon"), "world", "free_space, square_channel, cross_channel"),
+    (dict(world="{tmp}/nope.png"), "world", "not found"),
+    (dict(world="{tmp}/corrupt.png"), "world", "could not be read"),
+    (dict(world="{tmp}/cube.npy"), "world", "2-D"),
+    (dict(world="{tmp}/full.npy"), "world", "no free space"),
+    (dict(world="{tmp}/map.txt"), "world", ".png, .npy"),
+    (dict(num_envs=0), "env.num_envs", ">= 1"),
+    (dict(max_steps=0), "env.max_steps", ">= 1"),
+    (dict(device="tpu"), "env.device", "cpu"),
+    (dict(backend="fortran"), "env.backend", "auto, torch, numba"),
+]
+
+
+@pytest.mark.parametrize("kwargs,field,allowed", BAD, ids=[f"{b[1]}-{i}" for i, b in enumerate(BAD)])
+def test_bad_input_gives_one_line_error_naming_field(tmp_path, kwargs, field, allowed):
+    tmp = _bad_files(tmp_path)
+    kwargs = {k: (v.format(tmp=tmp) if isinstance(v, str) else v) for k, v in kwargs.items()}
+    with pytest.raises(ConfigError) as info:
+        MotorEnv(**kwargs)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(field) and allowed in msg, msg
+
+
+@pytest.mark.parametrize("override,field", [
+    ("motor.name=hovercraft", "motor"), ("motor.R=-1", "motor.R"), ("env.lam=-2", "env.lam"),
+    ("env.sensor_size=1", "env.sensor_size"), ("world.name=/no/such/map.npy", "world"), ("task.name=x", "task"),
+])
+def test_bad_config_values_through_make_env(override, field):
+    with pytest.raises(ConfigError) as info:
+        make_env(_cfg(override))
+    assert str(info.value).startswith(field) and "\n" not in str(info.value)
+
+
+def test_lambda_zero_means_no_translational_noise_but_rotation_stays():
+    env = MotorEnv(lam=0.0, num_envs=1)
+    assert env.params.D_t == 0.0 and env.params.sigma_r == 0.0 and env.params.sigma_theta > 0

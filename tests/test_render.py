@@ -1,0 +1,36 @@
+"""The renderer writes a real PNG of a world with trajectories; the demo runs."""
+import pytest
+import torch
+from PIL import Image
+
+from mmtorchrl.envs import MotorEnv
+from mmtorchrl.eval.render import render_trajectories
+
+
+@pytest.mark.parametrize("world,periodic", [("free_space", False), ("square_channel", False),
+                                            ("cross_channel", True)])
+def test_render_world_with_trajectories(tmp_path, world, periodic):
+    env = MotorEnv(motor="rotor", world=world, periodic=periodic, num_envs=3, seed=0)
+    r = env.rollout(30, break_when_any_done=False)
+    traj = torch.cat([r["pose"][:, :1], r["next", "pose"]], 1)
+    out = render_trajectories(str(tmp_path / "t.png"), traj, env.obstacle_map, periodic=periodic,
+                              targets=r["desired_goal"][:, 0], title=world, labels=["a", "b", "c"])
+    img = Image.open(out)
+    assert img.format == "PNG" and img.size[0] > 300
+    px = torch.tensor(list(img.convert("L").getdata()), dtype=torch.float32)
+    assert px.std() > 10  # something was drawn
+
+
+def test_render_rejects_malformed_trajectory(tmp_path):
+    from mmtorchrl import ConfigError
+
+    with pytest.raises(ConfigError, match="trajectory"):
+        render_trajectories(str(tmp_path / "x.png"), [torch.zeros(5)])
+
+
+def test_demo_writes_png(tmp_path, monkeypatch):
+    from mmtorchrl import demo
+
+    monkeypatch.chdir(tmp_path)
+    demo.main(["full_control", "free_space"])
+    assert (tmp_path / "outputs/demo/full_control_free_space.png").stat().st_size > 5000
