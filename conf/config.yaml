@@ -3,6 +3,9 @@ defaults:
   - motor: full_control
   - world: free_space
   - task: navigation
+  - agent: ddpg          # agent/: networks, loss (ddpg | td3), optimizer, OU noise (mmtorchrl.agents)
+  - replay: prioritized_her  # replay/: prioritized replay + hindsight relabelling
+  - collector: default   # collector/: frames per batch, updates per batch, training length
   - _self_
 
 env:
@@ -16,3 +19,32 @@ env:
   device: cpu           # cpu or cuda
   seed: 0               # seeds the env's generator (and everything else in train.py)
   backend: auto         # obstacle integrator on CPU: auto (numba if installed) | numba | torch
+
+# Training loop (train.py -> mmtorchrl.agents.trainer): curriculum, evaluation, logging, checkpoints.
+train:
+  threads: null           # torch.set_num_threads; null = torch's default
+  curriculum:             # SPEC Eq. 8 (sign corrected): D(k) = S_m (T_e + (T_s - T_e) exp(-k / T_d)), k in episodes
+    enabled: true         # false: targets at up to S_m T_e from the start
+    T_s: 0.1              # initial threshold (Table 1)
+    T_e: 1.0              # final threshold (Table 1)
+    T_d: 1000             # decay in finished episodes (paper: 5000, translator 20000; null = the paper's value)
+  eval:                   # deterministic policy on a fixed, seeded set of start/target pairs
+    every_frames: 50000   # evaluate every this many frames (0 = never); also at the end
+    num_episodes: 100     # size of the evaluation set
+    seed: 12345           # seed of the evaluation set and of its Brownian noise
+    max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
+  logger:
+    tensorboard: true     # TensorBoard event files in <run dir>/tb (train/, eval/, time/, hparams, policy map)
+    progress: true        # tqdm progress bar with frames, success rate and speed
+  checkpoint:
+    every_frames: 50000   # write checkpoints/last.pt every this many frames (and at the end); best.pt at each best eval
+    save_replay: true     # include the replay buffer in last.pt (resume then continues with the same memory)
+
+resume: null              # path to a checkpoint (or its run dir) to continue training from
+
+hydra:
+  run:                    # one run: outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>
+    dir: outputs/${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:                  # -m: outputs/multirun/<time>/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}

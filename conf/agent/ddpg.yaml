@@ -1,0 +1,24 @@
+# DDPG actor-critic (paper Methods 5.1, Table 1); mmtorchrl/agents/networks.py, factories.py.
+loss: ddpg             # ddpg (torchrl DDPGLoss) | td3 (torchrl TD3Loss: twin critics, target smoothing, delayed actor)
+loss_function: l2      # critic regression loss: l2 | smooth_l1 | l1
+encoder: auto          # auto: mlp in free space (the sensor is all zeros there), cnn (paper conv net) elsewhere
+mlp_hidden: [256, 256] # mlp encoder: hidden layer widths of actor and critic
+target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
+merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
+channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
+gamma: 0.99            # discount factor (Table 1)
+tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
+lr_actor: 2.5e-4       # Adam learning rate of the actor (Table 1)
+lr_critic: 2.5e-4      # Adam learning rate of the critic (Table 1)
+batch_size: 64         # minibatch size B (Table 1)
+noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
+  sigma: 0.5           # volatility (Table 1)
+  theta: 0.15          # mean reversion speed (Table 1)
+  dt: 0.1              # OU time step per control step (= t_c in tau); stationary std sigma/sqrt(2 theta) = 0.91
+  eps_init: 1.0        # initial noise scale (multiplies the OU sample)
+  eps_end: 0.1         # final noise scale
+  anneal_frames: null  # frames over which the scale falls linearly to eps_end; null = collector.total_frames
+td3:                   # only used with loss=td3
+  policy_noise: 0.2    # std of the target policy smoothing noise
+  noise_clip: 0.5      # clip of the target policy smoothing noise
+  actor_delay: 2       # actor and target networks are updated every this many critic updates

@@ -1,0 +1,129 @@
+"""Checkpoints (atomic: temporary file, then os.replace) and `load_policy` / `list_pretrained`."""
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from ..physics.motors import ConfigError
+from .networks import Actor, NetConfig
+
+FORMAT = "mmtorchrl-checkpoint-1"
+PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
+
+
+def save_checkpoint(path, payload: dict):
+    """torch.save to `path` atomically: a reader never sees a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    torch.save({"format": FORMAT, **payload}, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path, map_location="cpu") -> dict:
+    """The checkpoint dict; a missing, corrupt or foreign file raises a one-line ConfigError."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "checkpoints" / "last.pt" if (path / "checkpoints").is_dir() else path / "last.pt"
+    if not path.is_file():
+        raise ConfigError(f"checkpoint: no such file {str(path)!r}")
+    try:
+        ckpt = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as e:  # noqa: BLE001 - any unpickling failure means a corrupt file
+        raise ConfigError(f"checkpoint: {str(path)!r} is corrupt or not a torch file ({type(e).__name__})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise ConfigError(f"checkpoint: {str(path)!r} is not an mmtorchrl checkpoint (expected format {FORMAT})")
+    ckpt["path"] = str(path)
+    return ckpt
+
+
+def rng_state(env=None) -> dict:
+    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    if env is not None:
+        state["env"] = env.rng.get_state()
+    return state
+
+
+def set_rng_state(state: dict, env=None):
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+    if env is not None and "env" in state:
+        env.rng.set_state(state["env"].to(env.rng.get_state().device))
+
+
+class Policy(TensorDictModule):
+    """Deterministic trained actor: `td = policy(td)` writes td["action"] from a MotorEnv tensordict.
+
+    `meta` (motor, R, world, task, W, lam) says what it was trained for; `check_env(env)` and every
+    call verify that the env matches (motor type by action size, sensor size W)."""
+
+    def __init__(self, actor: Actor, net: NetConfig, meta: dict):
+        super().__init__(actor, in_keys=net.in_keys, out_keys=["action"])
+        self.net = net
+        self.meta = dict(meta)
+
+    def check_env(self, env):
+        m = getattr(env, "base_env", env)
+        if getattr(m, "motor", self.net.motor) != self.net.motor:
+            raise ConfigError(f"policy: trained for motor {self.net.motor!r}, env has motor {m.motor!r}")
+        if getattr(m, "sensor_size", self.net.sensor_size) != self.net.sensor_size:
+            raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, env has W={m.sensor_size}")
+        return self
+
+    def forward(self, tensordict, *args, **kwargs):
+        if self.net.encoder == "cnn" or "sensor" in tensordict.keys():
+            sensor = tensordict.get("sensor", None)
+            if sensor is not None and tuple(sensor.shape[-2:]) != (self.net.sensor_size,) * 2:
+                raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, "
+                                  f"got sensor images of {tuple(sensor.shape[-2:])}")
+        old = tensordict.get("action", None)
+        if old is not None and old.shape[-1] != self.net.action_dim:
+            raise ConfigError(f"policy: trained for motor {self.net.motor!r} (action size {self.net.action_dim}), "
+                              f"env actions have size {old.shape[-1]}")
+        with torch.no_grad():
+            return super().forward(tensordict, *args, **kwargs)
+
+
+def list_pretrained() -> list:
+    """Names of the policies shipped in mmtorchrl/pretrained/ (load them with load_policy(name))."""
+    return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
+
+
+def load_policy(path_or_name, device="cpu", env=None) -> Policy:
+    """Deterministic policy from a checkpoint file, a run dir or a shipped name (see list_pretrained()).
+    With `env`, also checks that it matches the motor type and sensor size."""
+    p = Path(str(path_or_name))
+    if not p.exists() and (PRETRAINED_DIR / f"{path_or_name}.pt").is_file():
+        p = PRETRAINED_DIR / f"{path_or_name}.pt"
+    elif not p.exists():
+        names = ", ".join(list_pretrained()) or "none shipped yet"
+        raise ConfigError(f"load_policy: {str(path_or_name)!r} is neither a checkpoint file nor a pretrained name "
+                          f"({names})")
+    ckpt = load_checkpoint(p, map_location=device)
+    try:
+        net = NetConfig(**ckpt["net"])
+        actor = Actor(net)
+        actor.load_state_dict(ckpt["actor"])
+    except (KeyError, TypeError, RuntimeError) as e:
+        raise ConfigError(f"load_policy: {ckpt['path']!r} has no usable actor ({type(e).__name__})") from None
+    policy = Policy(actor, net, ckpt.get("meta", {})).to(device).eval()
+    for prm in policy.parameters():
+        prm.requires_grad_(False)
+    if env is not None:
+        policy.check_env(env)
+    return policy
+
+
+def count_parameters(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())

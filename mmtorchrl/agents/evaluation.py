@@ -1,0 +1,104 @@
+"""In-training evaluation: a fixed, seeded set of start/target pairs run by the deterministic
+policy, and the Fig. 2-style policy map (actions over a grid of targets) for TensorBoard."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from ..envs.worlds import sample_start_goal
+
+
+class FixedEvalSet:
+    """`num_episodes` starts and goals drawn once from `seed` at distance <= max_distance, and an
+    eval env (same physics, its own generator reseeded before every evaluation, so each
+    evaluation sees the same Brownian noise)."""
+
+    def __init__(self, make_env, num_episodes: int, max_distance: float, seed: int = 12345,
+                 max_steps: int | None = None):
+        self.env = make_env(num_envs=int(num_episodes), seed=seed)
+        self.seed = seed
+        gen = torch.Generator(device=self.env.device).manual_seed(seed)
+        self.pose, self.goal = sample_start_goal(int(num_episodes), self.env.prepared_map, float(max_distance),
+                                                 self.env.task.threshold, gen, self.env.device)
+        self.max_steps = int(max_steps or self.env.max_steps or 100)
+
+    @torch.no_grad()
+    def run(self, policy) -> dict:
+        env = self.env
+        env.set_seed(self.seed)
+        n = env.num_envs
+        td = env.reset(TensorDict(pose=self.pose.clone(), desired_goal=self.goal.clone(), batch_size=[n],
+                                  device=env.device), set_state=True)
+        finished = torch.zeros(n, dtype=torch.bool, device=env.device)
+        success = torch.zeros(n, dtype=torch.bool, device=env.device)
+        arrival = torch.full((n,), float("nan"), device=env.device)
+        ret = torch.zeros(n, device=env.device)
+        terminates = env.task.terminates_on_arrival
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            for t in range(self.max_steps):
+                td = env.step(policy(td))
+                r = td.get(("next", "reward")).reshape(n)
+                ret += torch.where(finished, 0.0, r)
+                if terminates:
+                    term = td.get(("next", "terminated")).reshape(n) & ~finished
+                    success |= term & (r > 0)
+                    arrival = torch.where(term & (r > 0), (t + 1) * env.params.t_c, arrival)
+                    finished |= term
+                    if bool(finished.all()):
+                        break
+                else:
+                    arrived = (r > 0) & torch.isnan(arrival)
+                    arrival = torch.where(arrived, (t + 1) * env.params.t_c, arrival)
+                td = step_mdp(td)
+        if not terminates:
+            success = r > 0  # localization: within the threshold at the last step
+        dist = (td.get("pose")[:, :2] - self.goal).norm(dim=-1)
+        out = {"success_rate": success.float().mean().item(), "return": ret.mean().item(),
+               "final_distance": dist.mean().item()}
+        ok = ~torch.isnan(arrival)
+        out["mean_arrival_time"] = arrival[ok].mean().item() if ok.any() else float("nan")
+        return out
+
+
+@torch.no_grad()
+def policy_map(actor, net, device="cpu", extent: float = 20.0, points: int = 41):
+    """Actions of a motor at (0, 0), theta = 0 for targets on a grid (forward, left) in [-extent, extent]^2;
+    free-space sensor (zeros). Returns (grid coords (points,), actions (points, points, action_dim))."""
+    xs = torch.linspace(-extent, extent, points, device=device)
+    fwd, left = torch.meshgrid(xs, xs, indexing="ij")
+    target = torch.stack([fwd, left], -1).reshape(-1, 2)
+    m = target.shape[0]
+    td = TensorDict(target=target, sensor=torch.zeros(m, 1, net.sensor_size, net.sensor_size, dtype=torch.uint8,
+                                                      device=device),
+                    time=torch.zeros(m, 1, device=device), batch_size=[m])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        action = actor(td).get("action")
+    return xs.cpu(), action.reshape(points, points, -1).cpu()
+
+
+def policy_map_figure(actor, net, device="cpu", title: str | None = None):
+    """Matplotlib figure of `policy_map`: one panel per action dimension (w', v')."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xs, act = policy_map(actor, net, device)
+    names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[net.motor]
+    ranges = {"w'": (-1, 1), "v'": (0, 1)}
+    fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False)
+    ext = [xs[0].item(), xs[-1].item(), xs[0].item(), xs[-1].item()]
+    for ax, (i, name) in zip(axes[0], enumerate(names)):
+        # rows = left (y up), columns = forward (x right): the motor points right
+        im = ax.imshow(act[:, :, i].T, origin="lower", extent=ext, cmap="coolwarm" if name == "w'" else "viridis",
+                       vmin=ranges[name][0], vmax=ranges[name][1])
+        ax.plot([0], [0], "k>", ms=8)
+        ax.set_xlabel("target forward / a")
+        ax.set_ylabel("target left / a")
+        ax.set_title(name)
+        fig.colorbar(im, ax=ax)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig

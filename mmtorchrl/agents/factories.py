@@ -1,0 +1,135 @@
+"""One-object factories from the Hydra config, after TorchRL's sota-implementations/ddpg/utils.py."""
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer, TensorDictReplayBuffer
+from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
+from torchrl.modules import OrnsteinUhlenbeckProcessModule
+from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
+
+from ..physics.motors import ConfigError
+from .hindsight import RELABEL_KEYS, HindsightRelabeller
+from .networks import Actor, Critic, NetConfig
+
+LOSSES = ("ddpg", "td3")
+
+
+# ====================================================================
+# Environment
+# --------------------------------------------------------------------
+
+def make_train_env(base_env):
+    """MotorEnv + InitTracker (OU noise resets per env at episode start) + RewardSum (episode return).
+    The env counts steps and truncates itself, so no StepCounter."""
+    return TransformedEnv(base_env, Compose(InitTracker(), RewardSum()))
+
+
+# ====================================================================
+# Networks and exploration
+# --------------------------------------------------------------------
+
+def make_net_config(cfg, env) -> NetConfig:
+    """NetConfig from cfg.agent and the env (motor, sensor size, task)."""
+    a = cfg.agent
+    encoder = a.encoder
+    if encoder == "auto":
+        encoder = "mlp" if env.obstacle_map is None else "cnn"
+    return NetConfig(
+        motor=env.motor, sensor_size=env.sensor_size, encoder=encoder,
+        use_time=env.task.name == "timed_arrival", target_scale=1.0 / env.task.target_range,
+        time_scale=1.0 / max(env.task.T_c, env.params.t_c),
+        target_units=int(a.target_units), merge_units=int(a.merge_units), mlp_hidden=list(a.mlp_hidden),
+        channels_last=bool(a.channels_last),
+    )
+
+
+def make_actor_critic(net: NetConfig, device="cpu"):
+    """(actor, critic) TensorDictModules: actor writes "action", critic "state_action_value"."""
+    actor = TensorDictModule(Actor(net), in_keys=net.in_keys, out_keys=["action"]).to(device)
+    critic = TensorDictModule(Critic(net), in_keys=net.in_keys + ["action"],
+                              out_keys=["state_action_value"]).to(device)
+    return actor, critic
+
+
+def make_exploration_policy(cfg, actor, action_spec, device="cpu"):
+    """Actor + per-env OU noise (SPEC Table 1: volatility 0.5, reversion 0.15), reset at is_init,
+    its scale annealed linearly from eps_init to eps_end over anneal_frames; actions clipped to the spec."""
+    n = cfg.agent.noise
+    anneal = int(n.anneal_frames) if n.anneal_frames else int(cfg.collector.total_frames)
+    ou = OrnsteinUhlenbeckProcessModule(
+        spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
+        eps_init=float(n.eps_init), eps_end=float(n.eps_end), annealing_num_steps=max(anneal, 1),
+        safe=True, device=device,
+    )
+    return TensorDictSequential(actor, ou), ou
+
+
+# ====================================================================
+# Collector, replay, hindsight
+# --------------------------------------------------------------------
+
+def make_collector(cfg, train_env, policy, total_frames: int, device="cpu"):
+    """Single-process Collector over the batched env. Batches are [num_envs, T] (split_trajs=False);
+    no set_truncated: episodes that span batches are stitched by the HindsightRelabeller."""
+    fpb = int(cfg.collector.frames_per_batch)
+    n = train_env.batch_size[0]
+    if fpb % n:
+        raise ConfigError(f"collector.frames_per_batch: must be a multiple of env.num_envs ({n}), got {fpb}")
+    return Collector(train_env, policy, frames_per_batch=fpb, total_frames=max(int(total_frames), fpb),
+                     split_trajs=False, device=device, init_random_frames=int(cfg.collector.init_random_frames))
+
+
+def make_replay_buffer(cfg, device="cpu"):
+    """Prioritized (TensorDictPrioritizedReplayBuffer) or uniform replay on a LazyTensorStorage."""
+    r = cfg.replay
+    storage = LazyTensorStorage(int(r.capacity), device=device)
+    bs = int(cfg.agent.batch_size)
+    if r.prioritized:
+        return TensorDictPrioritizedReplayBuffer(alpha=float(r.alpha), beta=float(r.beta), eps=float(r.eps),
+                                                 storage=storage, batch_size=bs, priority_key="td_error")
+    return TensorDictReplayBuffer(storage=storage, batch_size=bs)
+
+
+def make_relabeller(cfg, env, generator=None) -> HindsightRelabeller:
+    r = cfg.replay
+    return HindsightRelabeller(env.goal_outcome, strategy=r.her_strategy, her_ratio=float(r.her_ratio),
+                               max_carry=int(r.max_carry), generator=generator)
+
+
+def replay_keys(net: NetConfig) -> list:
+    """Keys stored in the replay buffer: what the networks read, root and next, plus relabelling keys."""
+    obs = list(net.in_keys)
+    return sorted(set(obs + [("next", k) for k in obs] + ["action"] + RELABEL_KEYS), key=str)
+
+
+# ====================================================================
+# Loss and optimizers
+# --------------------------------------------------------------------
+
+def make_loss(cfg, actor, critic, action_spec):
+    """(loss_module, target_updater): DDPGLoss or TD3Loss with SoftUpdate(tau) (tau = paper's beta)."""
+    a = cfg.agent
+    if a.loss not in LOSSES:
+        raise ConfigError(f"agent.loss: unknown loss {a.loss!r}; allowed: {', '.join(LOSSES)}")
+    if a.loss == "ddpg":
+        loss = DDPGLoss(actor, critic, loss_function=a.loss_function, delay_actor=True, delay_value=True)
+    else:
+        loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2,
+                       policy_noise=float(a.td3.policy_noise), noise_clip=float(a.td3.noise_clip),
+                       loss_function=a.loss_function, delay_actor=True, delay_qvalue=True,
+                       deactivate_vmap=True)
+    loss.make_value_estimator(gamma=float(a.gamma))
+    return loss, SoftUpdate(loss, tau=float(a.tau))
+
+
+def make_optimizer(cfg, loss):
+    """(actor optimizer, critic optimizer): Adam with the paper's lr 2.5e-4 by default."""
+    a = cfg.agent
+    actor_params = list(loss.actor_network_params.values(True, True))
+    critic_td = loss.value_network_params if hasattr(loss, "value_network_params") else loss.qvalue_network_params
+    critic_params = list(critic_td.values(True, True))
+    opt_actor = torch.optim.Adam(actor_params, lr=float(a.lr_actor))
+    opt_critic = torch.optim.Adam(critic_params, lr=float(a.lr_critic))
+    return opt_actor, opt_critic

@@ -1,0 +1,163 @@
+"""Actor and critic networks (paper Methods 5.1.2-5.1.3) and a sensor-free MLP for free space.
+
+Inputs are read from MotorEnv tensordict keys: "target" (motor frame, scaled by 1/target_range),
+"sensor" (1 x W x W uint8, conv encoder only) and, for the timed task, "time" (scaled by 1/T_c).
+
+BatchNorm must not couple motors: `MotorBatchNorm2d` uses batch statistics only in a gradient
+step of the online networks (train mode, grad enabled, weights that require grad). Collection
+and evaluation (no grad) and the loss's target networks (detached parameters) always use the
+running statistics, so one motor's action never depends on another motor's image, whatever
+mode the module is in.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from ..physics.motors import ACTION_DIMS, ConfigError
+
+ENCODERS = ("cnn", "mlp")
+
+
+class MotorBatchNorm2d(nn.BatchNorm2d):
+    """BatchNorm2d that normalises with batch statistics only inside a gradient step."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        batch_stats = (self.training and torch.is_grad_enabled() and self.weight is not None
+                       and self.weight.requires_grad)
+        if batch_stats:
+            return super().forward(x)
+        return F.batch_norm(x, self.running_mean, self.running_var, self.weight, self.bias, False, 0.0, self.eps)
+
+
+class PaperConvEncoder(nn.Module):
+    """conv 32 (2x2, stride 1, pad 1) -> BN -> ReLU -> maxpool 2 -> conv 64 (same) -> BN -> ReLU -> maxpool 2."""
+
+    def __init__(self, sensor_size: int, channels_last: bool = True):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(1, 32, 2, 1, 1), MotorBatchNorm2d(32), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(32, 64, 2, 1, 1), MotorBatchNorm2d(64), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Flatten(),
+        )
+        self.channels_last = channels_last
+        side = ((sensor_size + 1) // 2 + 1) // 2
+        self.out_features = 64 * side * side
+        if channels_last:
+            self.net.to(memory_format=torch.channels_last)
+
+    def forward(self, sensor: torch.Tensor) -> torch.Tensor:
+        batch = sensor.shape[:-3]
+        x = sensor.reshape(-1, *sensor.shape[-3:]).to(torch.float32)
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        return self.net(x).reshape(*batch, self.out_features)
+
+
+@dataclass
+class NetConfig:
+    """Everything needed to rebuild the networks (stored in checkpoints)."""
+
+    motor: str
+    sensor_size: int = 30
+    encoder: str = "mlp"  # cnn (paper) or mlp (ignores the sensor; for free space)
+    use_time: bool = False  # timed arrival: elapsed time is an input
+    target_scale: float = 1.0 / 30.0  # target input scaling (1 / target_range)
+    time_scale: float = 1.0 / 5.0  # time input scaling (1 / T_c)
+    target_units: int = 32  # paper: target (critic: target + action) -> FC 32
+    merge_units: int = 64  # paper: merged features -> FC 64
+    mlp_hidden: list = field(default_factory=lambda: [256, 256])  # mlp encoder hidden layers
+    channels_last: bool = True  # conv encoder memory layout (about 2x faster on CPU)
+
+    def __post_init__(self):
+        if self.motor not in ACTION_DIMS:
+            raise ConfigError(f"agent.motor: unknown motor {self.motor!r}; allowed: {', '.join(ACTION_DIMS)}")
+        if self.encoder not in ENCODERS:
+            raise ConfigError(f"agent.encoder: unknown encoder {self.encoder!r}; allowed: auto, {', '.join(ENCODERS)}")
+        self.mlp_hidden = [int(h) for h in self.mlp_hidden]
+
+    @property
+    def action_dim(self) -> int:
+        return ACTION_DIMS[self.motor]
+
+    @property
+    def in_keys(self) -> list:
+        keys = ["target"] + (["sensor"] if self.encoder == "cnn" else []) + (["time"] if self.use_time else [])
+        return keys
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class _Body(nn.Module):
+    """Shared layout of actor and critic: encoder(sensor) (+) FC(target [+ action]) -> FC -> out."""
+
+    def __init__(self, cfg: NetConfig, extra_in: int, out: int):
+        super().__init__()
+        self.cfg = cfg
+        n_vec = 2 + (1 if cfg.use_time else 0) + extra_in
+        if cfg.encoder == "cnn":
+            self.encoder = PaperConvEncoder(cfg.sensor_size, cfg.channels_last)
+            self.vec = nn.Sequential(nn.Linear(n_vec, cfg.target_units), nn.ReLU())
+            self.head = nn.Sequential(nn.Linear(self.encoder.out_features + cfg.target_units, cfg.merge_units),
+                                      nn.ReLU(), nn.Linear(cfg.merge_units, out))
+        else:
+            self.encoder = None
+            layers, n = [], n_vec
+            for h in cfg.mlp_hidden:
+                layers += [nn.Linear(n, h), nn.ReLU()]
+                n = h
+            self.head = nn.Sequential(*layers, nn.Linear(n, out))
+
+    def features(self, target, sensor, time, action=None):
+        parts = [target * self.cfg.target_scale]
+        if self.cfg.use_time:
+            parts.append(time * self.cfg.time_scale)
+        if action is not None:
+            parts.append(action)
+        vec = torch.cat(parts, -1)
+        if self.encoder is None:
+            return self.head(vec)
+        return self.head(torch.cat([self.encoder(sensor), self.vec(vec)], -1))
+
+
+class Actor(nn.Module):
+    """Deterministic policy: tanh for w', sigmoid for v' (only the dimensions the motor has)."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.body = _Body(cfg, 0, cfg.action_dim)
+
+    def forward(self, target, *rest):
+        sensor, time = _split_rest(self.cfg, rest)
+        out = self.body.features(target, sensor, time)
+        if self.cfg.motor == "full_control":
+            return torch.cat([torch.tanh(out[..., :1]), torch.sigmoid(out[..., 1:])], -1)
+        if self.cfg.motor == "rotor":
+            return torch.tanh(out)
+        return torch.sigmoid(out)
+
+
+class Critic(nn.Module):
+    """Q(s, a): the target input is concatenated with the action (paper 5.1.3)."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.body = _Body(cfg, cfg.action_dim, 1)
+
+    def forward(self, target, *rest):
+        *obs, action = rest
+        sensor, time = _split_rest(self.cfg, obs)
+        return self.body.features(target, sensor, time, action)
+
+
+def _split_rest(cfg: NetConfig, rest):
+    rest = list(rest)
+    sensor = rest.pop(0) if cfg.encoder == "cnn" else None
+    time = rest.pop(0) if cfg.use_time else None
+    return sensor, time

@@ -1,0 +1,302 @@
+"""The DDPG/TD3 + prioritized hindsight replay training loop (train.py calls `train(cfg)`).
+
+Each iteration: collect a [num_envs, T] batch with OU noise -> count finished episodes (curriculum,
+success, return) -> relabel finished episodes and extend the prioritized buffer -> a fixed number
+of gradient updates, each followed by a priority update and a soft target update -> log, evaluate
+on the fixed set, checkpoint.
+"""
+from __future__ import annotations
+
+import math
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from ..factories import make_env
+from ..physics.motors import ConfigError
+from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from .curriculum import DistanceCurriculum
+from .evaluation import FixedEvalSet, policy_map_figure
+from .factories import (
+    make_actor_critic,
+    make_collector,
+    make_exploration_policy,
+    make_loss,
+    make_net_config,
+    make_optimizer,
+    make_relabeller,
+    make_replay_buffer,
+    make_train_env,
+    replay_keys,
+)
+
+CURRICULUM_T_D = {"full_control": 5000.0, "rotor": 5000.0, "translator": 20000.0}  # SPEC, in episodes
+
+
+def seed_everything(seed: int):
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+def _episode_stats(batch) -> dict:
+    """Finished episodes in a collector batch: count, successes (reward > 0 at the last step), return, length."""
+    done = batch.get(("next", "done")).squeeze(-1)
+    n = int(done.sum())
+    if n == 0:
+        return {"episodes": 0}
+    r = batch.get(("next", "reward")).squeeze(-1)[done]
+    ret = batch.get(("next", "episode_reward")).squeeze(-1)[done]
+    length = batch.get(("next", "step_count")).squeeze(-1)[done].float()
+    return {"episodes": n, "success": (r > 0).float().mean().item(), "return": ret.mean().item(),
+            "length": length.mean().item()}
+
+
+class Trainer:
+    """Owns every training object; `run()` trains to cfg.collector.total_frames."""
+
+    def __init__(self, cfg, run_dir=None):
+        self.cfg = cfg
+        t = cfg.train
+        if t.threads:
+            torch.set_num_threads(int(t.threads))
+        seed = int(cfg.env.seed)
+        seed_everything(seed)
+        self.run_dir = Path(run_dir or ".").resolve()
+        self.env = make_env(cfg)
+        self.device = self.env.device
+        self.train_env = make_train_env(self.env)
+        self.net = make_net_config(cfg, self.env)
+        self.actor, self.critic = make_actor_critic(self.net, self.device)
+        self.explore, self.ou = make_exploration_policy(cfg, self.actor, self.train_env.action_spec, self.device)
+        self.loss, self.target_updater = make_loss(cfg, self.actor, self.critic, self.train_env.action_spec)
+        self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
+        self.replay = make_replay_buffer(cfg, self.device)
+        self.keys = replay_keys(self.net)
+        self.her = make_relabeller(cfg, self.env)
+        c = t.curriculum
+        T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor]
+        self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e), T_d,
+                                             enabled=bool(c.enabled), min_distance=2 * self.env.task.threshold)
+        self.frames = 0
+        self.updates = 0
+        self.best_success = -1.0
+        self.history = []  # per-iteration scalars (also what tests read)
+        self.resumed_from = None
+        e = t.eval
+        eval_dist = float(e.max_distance) if e.max_distance else self.env.world_size * float(c.T_e)
+        self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
+                                     seed=int(e.seed)) if e.every_frames else None
+        if cfg.get("resume"):
+            self.load(cfg.resume)
+        self.curriculum.advance(0, self.env)
+
+    # ---- checkpoints --------------------------------------------------------------------------
+    def state(self, with_replay: bool) -> dict:
+        s = {
+            "meta": self.env.meta, "net": self.net.to_dict(), "actor": self.actor.module.state_dict(),
+            "loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
+            "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
+            "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
+            "updates": self.updates, "best_success": self.best_success,
+            "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
+        }
+        if with_replay:
+            s["replay"] = self.replay.state_dict()
+        return s
+
+    def save(self, name: str, with_replay: bool):
+        save_checkpoint(self.run_dir / "checkpoints" / name, self.state(with_replay))
+
+    def load(self, path):
+        ck = load_checkpoint(path, map_location=self.device)
+        for k in ("motor", "world", "task", "W"):
+            if ck["meta"].get(k) != self.env.meta.get(k):
+                raise ConfigError(f"resume: checkpoint trained {k}={ck['meta'].get(k)!r}, config has "
+                                  f"{k}={self.env.meta.get(k)!r}")
+        self.loss.load_state_dict(ck["loss"])
+        self.opt_actor.load_state_dict(ck["opt_actor"])
+        self.opt_critic.load_state_dict(ck["opt_critic"])
+        self.ou.load_state_dict(ck["ou"])
+        self.curriculum.load_state_dict(ck["curriculum"])
+        self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
+        if "replay" in ck:
+            self.replay.load_state_dict(ck["replay"])
+        set_rng_state(ck["rng"], self.env)
+        self.resumed_from = ck["path"]
+
+    # ---- one gradient step ----------------------------------------------------------------------
+    def update(self) -> dict:
+        batch = self.replay.sample()
+        self.loss.train()
+        out = self.loss(batch)
+        td3 = self.cfg.agent.loss == "td3"
+        value_loss = out["loss_qvalue"] if td3 else out["loss_value"]
+        # TD3 delays the actor and target updates; its actor loss (like DDPG's) sees detached critic
+        # parameters, so one backward of the sum gives both gradients.
+        actor_step = not td3 or self.updates % int(self.cfg.agent.td3.actor_delay) == 0
+        self.opt_critic.zero_grad(set_to_none=True)
+        self.opt_actor.zero_grad(set_to_none=True)
+        (value_loss + out["loss_actor"] if actor_step else value_loss).backward()
+        self.opt_critic.step()
+        if actor_step:
+            self.opt_actor.step()
+            self.target_updater.step()
+        if hasattr(self.replay, "update_tensordict_priority"):
+            self.replay.update_tensordict_priority(batch)
+        self.updates += 1
+        return {"actor_loss": out["loss_actor"].item(), "critic_loss": value_loss.item(),
+                "td_error": batch.get("td_error").mean().item(),
+                "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
+
+    # ---- the loop ------------------------------------------------------------------------------
+    def run(self) -> dict:
+        cfg, t = self.cfg, self.cfg.train
+        total = int(cfg.collector.total_frames)
+        writer = _writer(self.run_dir, t.logger.tensorboard)
+        if writer is not None and self.resumed_from is None:
+            writer.add_text("config", "```\n" + OmegaConf.to_yaml(cfg, resolve=True) + "\n```")
+        remaining = total - self.frames
+        if remaining <= 0:
+            return self.summary()
+        collector = make_collector(cfg, self.train_env, self.explore, remaining, self.device)
+        updates_per_batch = int(cfg.collector.updates_per_batch)
+        warmup = int(cfg.collector.warmup_transitions)
+        eval_every = int(t.eval.every_frames or 0)
+        ckpt_every = int(t.checkpoint.every_frames or 0)
+        next_eval = (self.frames // eval_every + 1) * eval_every if eval_every else math.inf
+        next_ckpt = (self.frames // ckpt_every + 1) * ckpt_every if ckpt_every else math.inf
+        bar = _progress(t.logger.progress, total, self.frames)
+        t_start = time.perf_counter()
+        frames0 = self.frames
+        t_collect0 = time.perf_counter()
+        try:
+            for batch in collector:
+                t_collect = time.perf_counter() - t_collect0
+                self.frames += batch.numel()
+                ep = _episode_stats(batch)
+                dist = self.curriculum.advance(ep["episodes"], self.env)
+                t0 = time.perf_counter()
+                flat = self.her(batch.select(*self.keys))
+                if flat.numel():
+                    self.replay.extend(flat.exclude("her_source"))
+                t_store = time.perf_counter() - t0
+                self.ou.step(batch.numel())
+                t0 = time.perf_counter()
+                logs = []
+                if len(self.replay) >= max(warmup, int(cfg.agent.batch_size)):
+                    for _ in range(updates_per_batch):
+                        logs.append(self.update())
+                t_update = time.perf_counter() - t0
+                self.actor.eval()
+                rec = {"frames": self.frames, "episodes": self.curriculum.episodes, "curriculum_distance": dist,
+                       "noise_scale": float(self.ou.eps), "replay_size": len(self.replay),
+                       "time/collect": t_collect, "time/store": t_store, "time/update": t_update,
+                       "time/frames_per_s": batch.numel() / max(t_collect, 1e-9),
+                       "time/updates_per_s": len(logs) / max(t_update, 1e-9) if logs else 0.0}
+                for k in ("success", "return", "length"):
+                    if k in ep:
+                        rec[f"episode_{k}"] = ep[k]
+                for k in logs[0] if logs else ():
+                    rec[k] = float(np.mean([d[k] for d in logs]))
+                if self.frames >= next_eval or self.frames >= total:
+                    if self.eval_set is not None:
+                        ev = self.eval_set.run(self.actor)
+                        rec.update({f"eval/{k}": v for k, v in ev.items()})
+                        if writer is not None:
+                            writer.add_figure("eval/policy_map", policy_map_figure(
+                                self.actor, self.net, self.device, title=f"{self.frames} frames"), self.frames)
+                        if ev["success_rate"] > self.best_success:
+                            self.best_success = ev["success_rate"]
+                            self.save("best.pt", with_replay=False)
+                    next_eval += eval_every
+                self.history.append(rec)
+                _log(writer, rec, self.frames)
+                if self.frames >= next_ckpt or self.frames >= total:
+                    self.save("last.pt", with_replay=bool(t.checkpoint.save_replay))
+                    next_ckpt += ckpt_every
+                if bar is not None:
+                    bar.update(batch.numel())
+                    post = {"succ": f"{rec.get('episode_success', float('nan')):.2f}",
+                            "D": f"{dist:.0f}", "fps": f"{(self.frames - frames0) / (time.perf_counter() - t_start):.0f}"}
+                    if "eval/success_rate" in rec:
+                        post["eval"] = f"{rec['eval/success_rate']:.2f}"
+                    bar.set_postfix(post, refresh=False)
+                t_collect0 = time.perf_counter()
+                if self.frames >= total:
+                    break
+        finally:
+            collector.shutdown()
+            if bar is not None:
+                bar.close()
+        s = self.summary()
+        if writer is not None:
+            hp = {k: v for k, v in _flat(OmegaConf.to_container(cfg, resolve=True)).items()
+                  if isinstance(v, (int, float, str, bool))}
+            writer.add_hparams(hp, {"hparam/best_eval_success": s["best_eval_success"],
+                                    "hparam/final_eval_success": s.get("final_eval_success", float("nan"))},
+                               run_name="hparams")
+            writer.close()
+        return s
+
+    def summary(self) -> dict:
+        evals = [h for h in self.history if "eval/success_rate" in h]
+        s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
+             "replay_size": len(self.replay), "best_eval_success": self.best_success, "run_dir": str(self.run_dir)}
+        if evals:
+            s["final_eval_success"] = evals[-1]["eval/success_rate"]
+            s["final_eval_arrival_time"] = evals[-1]["eval/mean_arrival_time"]
+        return s
+
+
+def train(cfg, run_dir=None) -> dict:
+    """Train from a composed config; returns a summary dict (frames, updates, eval success, run_dir)."""
+    tr = Trainer(cfg, run_dir)
+    out = tr.run()
+    out["history"] = tr.history
+    return out
+
+
+# ---- logging helpers ----------------------------------------------------------------------------
+
+def _writer(run_dir: Path, enabled: bool):
+    if not enabled:
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(log_dir=str(run_dir / "tb"))
+
+
+def _log(writer, rec: dict, step: int):
+    if writer is None:
+        return
+    for k, v in rec.items():
+        if k == "frames" or not isinstance(v, (int, float)) or (isinstance(v, float) and math.isnan(v)):
+            continue
+        tag = k if "/" in k else f"train/{k}"
+        writer.add_scalar(tag, v, step)
+
+
+def _progress(enabled: bool, total: int, initial: int):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="frame", dynamic_ncols=True, smoothing=0.1)
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat(v, key + "."))
+        elif isinstance(v, (list, tuple)):
+            out[key] = str(v)
+        else:
+            out[key] = v
+    return out

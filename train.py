@@ -1,0 +1,27 @@
+"""Train a motor controller: DDPG (or TD3) with prioritized hindsight replay, on TorchRL.
+
+    python train.py                                   # full_control in free space (a few minutes)
+    python train.py motor=translator
+    python train.py world=square_channel motor=rotor motor.R=5
+    python train.py task=timed_arrival
+    python train.py -m motor=rotor motor.R=1,3,5 env.lam=0.194,0.434
+    python train.py resume=outputs/<run>/checkpoints/last.pt
+
+The run dir (TensorBoard in tb/, checkpoints/last.pt and best.pt) is outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>.
+"""
+import hydra
+from hydra.core.hydra_config import HydraConfig
+
+from mmtorchrl.agents.trainer import train
+
+
+@hydra.main(config_path="conf", config_name="config", version_base=None)
+def main(cfg):
+    summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir)
+    keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
+    print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
+    return summary.get("final_eval_success")
+
+
+if __name__ == "__main__":
+    main()
