@@ -36,12 +36,14 @@ def orientation_path(theta0: torch.Tensor, w: torch.Tensor, params: MotorParams,
 
     xi_theta: (N, S) standard normals (ignored when rotational noise is off).
     """
-    dth = (w * params.dt).unsqueeze(-1).expand_as(xi_theta)
+    drift = (w * params.dt).unsqueeze(-1)
     if params.rotational_noise:
-        dth = dth + params.sigma_theta * xi_theta
+        dth = torch.addcmul(drift, xi_theta, torch.full_like(drift, params.sigma_theta))
+    else:
+        dth = drift.expand_as(xi_theta).contiguous()
     cum = torch.cumsum(dth, dim=-1)
     theta_end = theta0 + cum[..., -1]
-    theta_start = theta0.unsqueeze(-1) + torch.cat([torch.zeros_like(cum[..., :1]), cum[..., :-1]], dim=-1)
+    theta_start = (cum - dth).add_(theta0.unsqueeze(-1))  # sum of the increments before substep k
     return theta_start, theta_end
 
 

@@ -125,6 +125,7 @@ class ObstacleMap:
     periodic: bool
     clearance: torch.Tensor
     res: int
+    _neighbors: tuple | None = None
 
     @property
     def shape(self):
@@ -132,7 +133,28 @@ class ObstacleMap:
 
     def to(self, device) -> "ObstacleMap":
         return ObstacleMap(self.grid.to(device), self.padded.to(device), self.pad, self.periodic,
-                           self.clearance.to(device), self.res)
+                           self.clearance.to(device), self.res, self._neighbors)
+
+    def neighbor_table(self):
+        """For every padded cell, the offsets of the obstacle pixels in its 5x5 window (every
+        pixel closer than the cut-off to a point of the cell lies there): int8 (Hp, Wp, 25, 2)
+        and counts int8 (Hp, Wp). Numpy, for the numba kernels; computed once."""
+        if self._neighbors is None:
+            occ = self.padded.cpu().numpy().astype(bool)
+            Hp, Wp = occ.shape
+            off = np.zeros((Hp, Wp, 25, 2), dtype=np.int8)
+            cnt = np.zeros((Hp, Wp), dtype=np.int8)
+            padded_occ = np.pad(occ, 2, constant_values=True)
+            for di in range(-2, 3):
+                for dj in range(-2, 3):
+                    hit = padded_occ[2 + di:2 + di + Hp, 2 + dj:2 + dj + Wp]
+                    ii, jj = np.nonzero(hit)
+                    k = cnt[ii, jj]
+                    off[ii, jj, k, 0] = di
+                    off[ii, jj, k, 1] = dj
+                    cnt[ii, jj] += 1
+            self._neighbors = (off, cnt)
+        return self._neighbors
 
     # ---- lookups -------------------------------------------------------------------------
     def wrap_y(self, y: torch.Tensor) -> torch.Tensor:

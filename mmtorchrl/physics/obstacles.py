@@ -123,48 +123,45 @@ except Exception:  # pragma: no cover
 if _HAVE_NUMBA:
 
     @numba.njit(cache=True, fastmath=False, inline="always")
-    def _nb_window_push(x, y, padded, pad, H, Wm, periodic, mode):
-        """mode 0: force (fx, fy); mode 1: projection push; mode 2: validity (1.0 valid / 0.0)."""
-        yy = y - math.floor(y / Wm) * Wm if periodic else y
-        ci = int(math.floor(x + 0.5))
-        cj = int(math.floor(yy + 0.5))
-        Hp, Wp = padded.shape
-        ax = 0.0
-        ay = 0.0
-        lim = (CONTACT - CONTACT_TOL) ** 2
+    def _nb_window_push(x, y, noff, ncnt, pad, H, Wm, periodic, mode):
+        """mode 0: force (fx, fy); mode 1: projection push; mode 2: validity (1.0 valid / 0.0).
+
+        Visits only the obstacle pixels of the 5x5 window (from the map's neighbor table)."""
         if mode == 2:
+            if not (math.isfinite(x) and math.isfinite(y)):
+                return 0.0, 0.0
             if not (x >= -0.5 and x < H - 0.5):
                 return 0.0, 0.0
             if (not periodic) and not (y >= -0.5 and y < Wm - 0.5):
                 return 0.0, 0.0
-            if not (math.isfinite(x) and math.isfinite(y)):
-                return 0.0, 0.0
-        for di in range(-2, 3):
-            pi = ci + di
-            ii = min(max(pi + pad, 0), Hp - 1)
-            for dj in range(-2, 3):
-                pj = cj + dj
-                jj = min(max(pj + pad, 0), Wp - 1)
-                if padded[ii, jj] == 0:
-                    continue
-                rx = x - pi
-                ry = yy - pj
-                d2 = rx * rx + ry * ry
-                if mode == 2:
-                    if d2 < lim:
-                        return 0.0, 0.0
-                    continue
+        yy = y - math.floor(y / Wm) * Wm if periodic else y
+        ci = int(math.floor(x + 0.5))
+        cj = int(math.floor(yy + 0.5))
+        Hp, Wp = ncnt.shape
+        ii = min(max(ci + pad, 0), Hp - 1)
+        jj = min(max(cj + pad, 0), Wp - 1)
+        ax = 0.0
+        ay = 0.0
+        lim = (CONTACT - CONTACT_TOL) ** 2
+        for t in range(ncnt[ii, jj]):
+            rx = x - (ci + noff[ii, jj, t, 0])
+            ry = yy - (cj + noff[ii, jj, t, 1])
+            d2 = rx * rx + ry * ry
+            if mode == 2:
+                if d2 < lim:
+                    return 0.0, 0.0
+                continue
+            if mode == 0:
+                if d2 < CUTOFF * CUTOFF:
+                    d = max(math.sqrt(d2), 1e-6)
+                    m = B_PP * KAPPA * math.exp(-KAPPA * (d - CONTACT)) / d
+                    ax += m * rx
+                    ay += m * ry
+            elif d2 < CONTACT * CONTACT:
                 d = max(math.sqrt(d2), 1e-6)
-                if mode == 0:
-                    if d < CUTOFF:
-                        m = B_PP * KAPPA * math.exp(-KAPPA * (d - CONTACT)) / d
-                        ax += m * rx
-                        ay += m * ry
-                else:
-                    if d < CONTACT:
-                        m = (CONTACT - d) / d
-                        ax += m * rx
-                        ay += m * ry
+                m = (CONTACT - d) / d
+                ax += m * rx
+                ay += m * ry
         if mode == 2:
             return 1.0, 0.0
         return ax, ay
@@ -184,7 +181,7 @@ if _HAVE_NUMBA:
         return clearance[ci, cj]
 
     @numba.njit(cache=True, parallel=True)
-    def _nb_channel_step(pose, prop, noise, sig_r, mob_dt, padded, pad, clearance, res,
+    def _nb_channel_step(pose, prop, noise, sig_r, mob_dt, noff, ncnt, pad, clearance, res,
                          H, Wm, periodic, out):
         """Whole control step per motor. The clearance grid short-cuts are exact: beyond the
         cut-off the force is zero, and a candidate whose clearance bound is >= 2a is valid."""
@@ -197,7 +194,7 @@ if _HAVE_NUMBA:
                 dx = 0.0
                 dy = 0.0
                 if _nb_clearance(x, y, clearance, res, H, Wm, periodic) <= CUTOFF:
-                    fx, fy = _nb_window_push(x, y, padded, pad, H, Wm, periodic, 0)
+                    fx, fy = _nb_window_push(x, y, noff, ncnt, pad, H, Wm, periodic, 0)
                     dx = mob_dt * fx
                     dy = mob_dt * fy
                     nrm = math.sqrt(dx * dx + dy * dy)
@@ -211,10 +208,10 @@ if _HAVE_NUMBA:
                     y = cy
                     continue
                 for _ in range(_PROJECTION_ITERS):
-                    px, py = _nb_window_push(cx, cy, padded, pad, H, Wm, periodic, 1)
+                    px, py = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 1)
                     cx += px
                     cy += py
-                ok, _unused = _nb_window_push(cx, cy, padded, pad, H, Wm, periodic, 2)
+                ok, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 2)
                 if ok > 0.5:
                     x = cx
                     y = cy
@@ -253,9 +250,10 @@ def channel_step_numba(pose, w, v, params: MotorParams, omap: ObstacleMap, noise
     prop = torch.stack([step * torch.cos(theta_start), step * torch.sin(theta_start)], -1)
     xy = torch.empty(pose.shape[0], 2, dtype=pose.dtype)
     H, Wm = omap.grid.shape
+    noff, ncnt = omap.neighbor_table()
     _nb_channel_step(
         pose.detach().contiguous().numpy(), prop.detach().numpy(), noise.detach().contiguous().numpy(),
-        float(params.sigma_r), float(params.mobility * params.dt), omap.padded.numpy(), int(omap.pad),
+        float(params.sigma_r), float(params.mobility * params.dt), noff, ncnt, int(omap.pad),
         omap.clearance.numpy(), int(omap.res), int(H), int(Wm), bool(omap.periodic), xy.numpy(),
     )
     return torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)

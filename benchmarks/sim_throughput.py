@@ -1,0 +1,89 @@
+"""Simulator throughput: motor control-steps per second, MotorEnv vs a naive reference.
+
+    python benchmarks/sim_throughput.py [--sizes 1 64 1024 16384] [--seconds 1.0] [--device cpu]
+
+For each N, in free space and in the square channel (sensor crop included), it times one
+MotorEnv.step (physics + sensor + reward) and, in the same run, a naive reference: the
+per-substep torch Euler-Maruyama loop (channel: Eq. 7 force, hard-core projection and the torch
+sensor gather for every motor at every substep, no short-cuts). Figures are printed as
+motor-steps/s and as the ratio ours / reference.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import torch
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from mmtorchrl.envs import MotorEnv  # noqa: E402
+from mmtorchrl.physics import action_to_controls, draw_noise, reference_step, sensor_crop  # noqa: E402
+from mmtorchrl.physics.obstacles import obstacle_substeps_torch  # noqa: E402
+
+
+def timed(fn, seconds: float, min_reps: int = 2) -> float:
+    """Seconds per call (after one warm-up call), repeating until `seconds` have passed."""
+    fn()
+    reps, t0 = 0, time.perf_counter()
+    while reps < min_reps or time.perf_counter() - t0 < seconds:
+        fn()
+        reps += 1
+    return (time.perf_counter() - t0) / reps
+
+
+def bench(world: str, n: int, seconds: float, device: str):
+    env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0)
+    td = env.reset()
+    g = torch.Generator(device=device).manual_seed(1)
+    td["action"] = torch.stack([torch.rand(n, generator=g, device=device) * 2 - 1,
+                                torch.ones(n, device=device)], -1)
+    state = {"td": td}
+
+    def ours():
+        nxt = env.step(state["td"])["next"]
+        nxt["action"] = state["td"]["action"]
+        state["td"] = nxt
+
+    t_ours = timed(ours, seconds)
+    if device == "cuda":
+        torch.cuda.synchronize()
+    p, omap = env.params, env.prepared_map
+    w, v = action_to_controls("full_control", td["action"], p.v_max, p.w_max)
+    ref_state = {"pose": td["pose"].clone()}
+
+    def reference():
+        noise = draw_noise(n, p, generator=g, device=device)
+        if omap is None:
+            ref_state["pose"] = reference_step(ref_state["pose"], w, v, p, noise)
+        else:
+            ref_state["pose"] = obstacle_substeps_torch(ref_state["pose"], w, v, p, noise, omap)
+            sensor_crop(omap, ref_state["pose"], env.sensor_size, backend="torch")
+
+    t_ref = timed(reference, seconds / 2, min_reps=1)
+    return n / t_ours, n / t_ref
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 16384])
+    ap.add_argument("--worlds", nargs="+", default=["free_space", "square_channel"])
+    ap.add_argument("--seconds", type=float, default=1.0, help="timing budget per measurement")
+    ap.add_argument("--device", default="cpu")
+    args = ap.parse_args(argv)
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {args.device}")
+    print(f"{'world':<15}{'N':>7}{'MotorEnv steps/s':>19}{'reference steps/s':>20}{'ratio':>8}")
+    rows = []
+    for world in args.worlds:
+        for n in args.sizes:
+            ours, ref = bench(world, n, args.seconds, args.device)
+            rows.append((world, n, ours, ref))
+            print(f"{world:<15}{n:>7}{ours:>19,.0f}{ref:>20,.0f}{ours / ref:>8.1f}x", flush=True)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
