@@ -62,6 +62,26 @@ def goal_conditioned_target(observation, achieved_goal, desired_goal, target_ran
     return local_target(pose, desired_goal, target_range) / target_range
 
 
+def goal_observation(env: MotorEnv, pose, desired_goal, time, obs_mode: str = "heading",
+                     include_sensor: bool | None = None) -> dict[str, torch.Tensor]:
+    """The wrapper's Dict observation as tensors on the env's device, from MotorEnv state
+    (pose (n, 3), desired_goal (n, 2), time (n, 1)); e.g. to run a gymnasium-trained policy
+    inside MotorEnv's own loops (benchmarks/vs_sb3.py evaluates SB3 on MotorEnv this way)."""
+    if include_sensor is None:
+        include_sensor = env.obstacle_map is not None
+    parts = []
+    if obs_mode == "heading":
+        parts.append(torch.stack([torch.cos(pose[:, 2]), torch.sin(pose[:, 2])], -1))
+    else:
+        _, _, target = env.goal_outcome(pose, desired_goal, time)
+        parts.append(target / env.task.target_range)
+    if env.task.name == "timed_arrival":
+        parts.append(time / max(env.task.T_c, env.params.t_c))
+    if include_sensor:
+        parts.append(env.observe(pose).reshape(pose.shape[0], -1).to(pose.dtype))
+    return dict(observation=torch.cat(parts, -1), achieved_goal=pose[:, :2], desired_goal=desired_goal)
+
+
 class _MotorCore:
     """State (pose, goal, step count) of N motors and the numpy views both envs return."""
 
@@ -142,19 +162,8 @@ class _MotorCore:
 
     # ---- views ---------------------------------------------------------------------------------
     def observation(self) -> dict[str, np.ndarray]:
-        env = self.env
-        parts = []
-        if self.obs_mode == "heading":
-            parts.append(torch.stack([torch.cos(self.pose[:, 2]), torch.sin(self.pose[:, 2])], -1))
-        else:
-            _, _, target = env.goal_outcome(self.pose, self.goal, self.time())
-            parts.append(target / env.task.target_range)
-        if self.timed:
-            parts.append(self.time() / max(env.task.T_c, env.params.t_c))
-        if self.include_sensor:
-            parts.append(env.observe(self.pose).reshape(self.n, -1).to(self.pose.dtype))
-        obs = torch.cat(parts, -1)
-        return dict(observation=_np(obs), achieved_goal=_np(self.pose[:, :2]), desired_goal=_np(self.goal))
+        obs = goal_observation(self.env, self.pose, self.goal, self.time(), self.obs_mode, self.include_sensor)
+        return {k: _np(v) for k, v in obs.items()}
 
     def info(self) -> dict[str, np.ndarray]:
         success = self._last_success
@@ -345,4 +354,4 @@ def register_envs() -> list[str]:
 
 ENV_IDS = register_envs()
 
-__all__ = ["MotorGymEnv", "MotorVectorEnv", "goal_conditioned_target", "ENV_IDS", "register_envs", "OBS_MODES"]
+__all__ = ["MotorGymEnv", "MotorVectorEnv", "goal_conditioned_target", "goal_observation", "ENV_IDS", "register_envs", "OBS_MODES"]
