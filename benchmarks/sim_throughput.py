@@ -5,8 +5,9 @@
 For each N, in free space and in the square channel (sensor crop included), it times one
 MotorEnv.step (physics + sensor + reward) and, in the same run, a naive reference: the
 per-substep torch Euler-Maruyama loop (channel: Eq. 7 force, hard-core projection and the torch
-sensor gather for every motor at every substep, no short-cuts). Figures are printed as
-motor-steps/s and as the ratio ours / reference.
+sensor gather for every motor at every substep, no short-cuts). "kernels" is the same physics +
+sensor + reward work called directly, without TorchRL's EnvBase.step bookkeeping. Figures are
+motor control-steps/s and the ratios to the reference.
 """
 from __future__ import annotations
 
@@ -49,6 +50,14 @@ def bench(world: str, n: int, seconds: float, device: str):
         state["td"] = nxt
 
     t_ours = timed(ours, seconds)
+
+    def kernels():  # the same work without TorchRL's EnvBase.step bookkeeping
+        pose = env.physics_step(state["td"]["pose"], state["td"]["action"])
+        env.observe(pose)
+        env.goal_outcome(pose, state["td"]["desired_goal"], state["td"]["time"])
+        state["td"]["pose"] = pose
+
+    t_kernel = timed(kernels, seconds / 2)
     if device == "cuda":
         torch.cuda.synchronize()
     p, omap = env.params, env.prepared_map
@@ -64,7 +73,7 @@ def bench(world: str, n: int, seconds: float, device: str):
             sensor_crop(omap, ref_state["pose"], env.sensor_size, backend="torch")
 
     t_ref = timed(reference, seconds / 2, min_reps=1)
-    return n / t_ours, n / t_ref
+    return n / t_ours, n / t_kernel, n / t_ref
 
 
 def main(argv=None):
@@ -75,13 +84,15 @@ def main(argv=None):
     ap.add_argument("--device", default="cpu")
     args = ap.parse_args(argv)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {args.device}")
-    print(f"{'world':<15}{'N':>7}{'MotorEnv steps/s':>19}{'reference steps/s':>20}{'ratio':>8}")
+    print(f"{'world':<15}{'N':>7}{'MotorEnv.step/s':>17}{'kernels/s':>12}{'reference/s':>13}"
+          f"{'env/ref':>9}{'kern/ref':>9}")
     rows = []
     for world in args.worlds:
         for n in args.sizes:
-            ours, ref = bench(world, n, args.seconds, args.device)
-            rows.append((world, n, ours, ref))
-            print(f"{world:<15}{n:>7}{ours:>19,.0f}{ref:>20,.0f}{ours / ref:>8.1f}x", flush=True)
+            ours, kern, ref = bench(world, n, args.seconds, args.device)
+            rows.append((world, n, ours, kern, ref))
+            print(f"{world:<15}{n:>7}{ours:>17,.0f}{kern:>12,.0f}{ref:>13,.0f}{ours / ref:>8.1f}x{kern / ref:>8.1f}x",
+                  flush=True)
     return rows
 
 

@@ -85,10 +85,13 @@ def goal_observation(env: MotorEnv, pose, desired_goal, time, obs_mode: str = "h
 class _MotorCore:
     """State (pose, goal, step count) of N motors and the numpy views both envs return."""
 
-    def __init__(self, num_envs: int, obs_mode: str, include_sensor: bool | None, env_kwargs: dict):
+    def __init__(self, num_envs: int, obs_mode: str, include_sensor: bool | None, env_kwargs: dict,
+                 env: MotorEnv | None = None):
         if obs_mode not in OBS_MODES:
             raise ConfigError(f"obs_mode: unknown observation mode {obs_mode!r}; allowed: {', '.join(OBS_MODES)}")
-        self.env = MotorEnv(num_envs=num_envs, **env_kwargs)
+        if env is not None and (env_kwargs or env.num_envs != num_envs):
+            raise ConfigError(f"env: a given MotorEnv must have num_envs={num_envs} and no further env keywords")
+        self.env = MotorEnv(num_envs=num_envs, **env_kwargs) if env is None else env
         self.n = num_envs
         self.obs_mode = obs_mode
         self.include_sensor = (self.env.obstacle_map is not None) if include_sensor is None else bool(include_sensor)
@@ -218,8 +221,9 @@ class MotorGymEnv(gymnasium.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, obs_mode: str = "heading", include_sensor: bool | None = None, **env_kwargs):
-        self._core = _MotorCore(1, obs_mode, include_sensor, env_kwargs)
+    def __init__(self, obs_mode: str = "heading", include_sensor: bool | None = None, env: MotorEnv | None = None,
+                 **env_kwargs):
+        self._core = _MotorCore(1, obs_mode, include_sensor, env_kwargs, env)
         self.observation_space = self._core.single_observation_space
         self.action_space = self._core.single_action_space
 
@@ -257,12 +261,13 @@ class MotorVectorEnv(VectorEnv):
     """
 
     def __init__(self, num_envs: int = 64, obs_mode: str = "heading", include_sensor: bool | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **env_kwargs):
-        self._core = _MotorCore(num_envs, obs_mode, include_sensor, env_kwargs)
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, env: MotorEnv | None = None,
+                 **env_kwargs):
+        self._core = _MotorCore(num_envs if env is None else env.num_envs, obs_mode, include_sensor, env_kwargs, env)
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         if self.autoreset_mode == AutoresetMode.DISABLED:
             raise ConfigError("autoreset_mode: allowed: NextStep, SameStep")
-        self.num_envs = num_envs
+        self.num_envs = num_envs = self._core.n
         self.metadata = {"render_modes": [], "autoreset_mode": self.autoreset_mode}
         self.single_observation_space = self._core.single_observation_space
         self.single_action_space = self._core.single_action_space
@@ -322,6 +327,24 @@ class MotorVectorEnv(VectorEnv):
         return out
 
 
+def make_gym_env(cfg, obs_mode: str = "heading", include_sensor: bool | None = None, **overrides) -> MotorGymEnv:
+    """MotorGymEnv on `mmtorchrl.make_env(cfg, num_envs=1, **overrides)` (the Hydra config's env)."""
+    from ..factories import make_env
+
+    return MotorGymEnv(obs_mode, include_sensor, env=make_env(cfg, **{**overrides, "num_envs": 1}))
+
+
+def make_vector_env(cfg, num_envs: int | None = None, obs_mode: str = "heading", include_sensor: bool | None = None,
+                    autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **overrides) -> MotorVectorEnv:
+    """MotorVectorEnv on one `mmtorchrl.make_env(cfg, ...)` (num_envs defaults to cfg.env.num_envs)."""
+    from ..factories import make_env
+
+    if num_envs is not None:
+        overrides["num_envs"] = num_envs
+    return MotorVectorEnv(obs_mode=obs_mode, include_sensor=include_sensor, autoreset_mode=autoreset_mode,
+                          env=make_env(cfg, **overrides))
+
+
 # ---- registration ---------------------------------------------------------------------------
 _MOTORS = {"FullControl": "full_control", "Rotor": "rotor", "Translator": "translator"}
 _WORLDS = {"FreeSpace": "free_space", "SquareChannel": "square_channel", "CrossChannel": "cross_channel"}
@@ -354,4 +377,5 @@ def register_envs() -> list[str]:
 
 ENV_IDS = register_envs()
 
-__all__ = ["MotorGymEnv", "MotorVectorEnv", "goal_conditioned_target", "goal_observation", "ENV_IDS", "register_envs", "OBS_MODES"]
+__all__ = ["MotorGymEnv", "MotorVectorEnv", "make_gym_env", "make_vector_env", "goal_conditioned_target",
+           "goal_observation", "ENV_IDS", "register_envs", "OBS_MODES"]

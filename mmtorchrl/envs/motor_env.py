@@ -230,7 +230,7 @@ class MotorEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         pose = tensordict.get("pose")
         action = tensordict.get("action")
-        if not torch.isfinite(action).all():
+        if action.device.type == "cpu" and not torch.isfinite(action).all():  # no device sync on GPU
             raise ConfigError("action: contains NaN or inf")
         new_pose = self.physics_step(pose, action)
         step_count = tensordict.get("step_count") + 1

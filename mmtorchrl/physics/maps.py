@@ -126,6 +126,7 @@ class ObstacleMap:
     clearance: torch.Tensor
     res: int
     _neighbors: tuple | None = None
+    _free_points: dict | None = None
 
     @property
     def shape(self):
@@ -179,10 +180,16 @@ class ObstacleMap:
         return torch.where(self.in_bounds(xy), c, torch.zeros_like(c))
 
     def free_points(self, min_clearance: float = CONTACT) -> torch.Tensor:
-        """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2)."""
-        s = self.res
-        idx = torch.nonzero(self.clearance >= min_clearance + 0.5 / s * math.sqrt(2.0))
-        return (idx.to(torch.float32) + 0.5) / s - 0.5
+        """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2).
+
+        Cached per threshold (resets call it often)."""
+        if self._free_points is None:
+            self._free_points = {}
+        if min_clearance not in self._free_points:
+            s = self.res
+            idx = torch.nonzero(self.clearance >= min_clearance + 0.5 / s * math.sqrt(2.0))
+            self._free_points[min_clearance] = (idx.to(torch.float32) + 0.5) / s - 0.5
+        return self._free_points[min_clearance]
 
 
 def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 4, device="cpu") -> ObstacleMap:

@@ -42,6 +42,15 @@ CONTACT_TOL = 1e-3  # accepted positions keep >= CONTACT - CONTACT_TOL from ever
 _PROJECTION_ITERS = 2
 
 _OFFS = torch.stack(torch.meshgrid(torch.arange(-2, 3), torch.arange(-2, 3), indexing="ij"), -1).reshape(-1, 2)
+_OFFS_BY_DEVICE: dict = {}
+
+
+def _offsets(device) -> torch.Tensor:
+    """The 5x5 window offsets on `device`, copied there once (no host transfer per substep)."""
+    key = str(device)
+    if key not in _OFFS_BY_DEVICE:
+        _OFFS_BY_DEVICE[key] = _OFFS.to(device)
+    return _OFFS_BY_DEVICE[key]
 
 
 def obstacle_force_from_rel(relx: torch.Tensor, rely: torch.Tensor, occ: torch.Tensor):
@@ -53,7 +62,7 @@ def obstacle_force_from_rel(relx: torch.Tensor, rely: torch.Tensor, occ: torch.T
 
 def _window(omap: ObstacleMap, xy: torch.Tensor):
     """5x5 pixel window around each point: occupancy (M, 25) and rel vectors motor - pixel."""
-    offs = _OFFS.to(xy.device)
+    offs = _offsets(xy.device)
     x = xy[:, 0]
     y = omap.wrap_y(xy[:, 1])
     ci = torch.floor(x + 0.5).long()
