@@ -1,0 +1,419 @@
+"""mmtorchrl vs Stable-Baselines3: DDPG + HER on the same task, hyperparameters and machine.
+
+    pip install -c constraints.txt -e ".[bench]"
+    python benchmarks/vs_sb3.py                          # full-control, free space, noise on
+    python benchmarks/vs_sb3.py --max-frames 600000 --max-minutes 30 --eval-every 25600
+    python benchmarks/vs_sb3.py -- agent.batch_size=256   # Hydra overrides after --, applied to both
+
+Both learners read their hyperparameters from ONE composed Hydra config (conf/): batch size, learning
+rate, gamma, tau, network widths (free space: MLP on the local-frame target, agent.mlp_hidden),
+OU noise (sigma, theta, dt, linear annealing of its scale), parallel motors (env.num_envs), updates per
+collected frame (collector.updates_per_batch / frames_per_batch), warm-up, HER ratio and strategy
+("future", n_sampled_goal = her_ratio / (1 - her_ratio)), replay capacity in real transitions and
+the distance curriculum (mmtorchrl.agents.curriculum.DistanceCurriculum, the same object type
+for both). SB3 runs its own DDPG + HerReplayBuffer, unchanged, on the gymnasium wrapper
+(mmtorchrl.envs.gym, one MotorEnv per SB3 env in a DummyVecEnv, the usual SB3 set-up); a features
+extractor recomputes the local target from (heading, achieved goal, desired goal), so both
+networks see the same two inputs and the relabelled goals stay exact. What SB3 cannot match:
+prioritized replay (mmtorchrl's default; SB3 has none) and one learning rate for actor and critic.
+
+Evaluation: the same FixedEvalSet (mmtorchrl.agents.evaluation: starts and targets drawn once from
+train.eval.seed at up to the curriculum's final distance, its Brownian noise reseeded every time),
+the deterministic policy, success = arrival within max_steps. Each learner is evaluated every
+--eval-every frames; evaluation time is not counted in its wall-clock.
+
+Alternation: the two learners run in one process, in two threads that hand a baton to each other
+at every evaluation point, so they take turns on the machine in chunks of --eval-every frames and
+see the same load (this machine is shared). Each learner's clock runs only while it holds the baton.
+A learner stops at 95% evaluation success, at --max-frames or after --max-minutes of its own time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import threading
+import time
+import traceback
+
+import numpy as np
+import torch
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW  # noqa: E402
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+TASK = ["motor=full_control", "world=free_space", "task=navigation", "env.brownian=true"]
+LEVELS = (0.90, 0.95)
+
+
+# ==== taking turns ================================================================================
+
+class Baton:
+    """Two (or more) learners take turns; a finished learner drops out."""
+
+    def __init__(self, order):
+        self.cond = threading.Condition()
+        self.order = list(order)
+        self.alive = list(order)
+        self.turn = self.order[0]
+
+    def wait(self, name):
+        with self.cond:
+            self.cond.wait_for(lambda: self.turn == name)
+
+    def _next(self, name):
+        i = self.order.index(name)
+        for k in range(1, len(self.order) + 1):
+            cand = self.order[(i + k) % len(self.order)]
+            if cand in self.alive:
+                return cand
+        return None
+
+    def pass_on(self, name):
+        with self.cond:
+            self.turn = self._next(name)
+            self.cond.notify_all()
+
+    def finish(self, name):
+        with self.cond:
+            if name in self.alive:
+                self.alive.remove(name)
+            if self.turn == name:
+                self.turn = self._next(name)
+            self.cond.notify_all()
+
+
+class StopLearner(Exception):
+    """Raised at an evaluation point to end a learner (target reached or budget spent)."""
+
+
+class Side:
+    """One learner's clock (running only while it holds the baton) and evaluation record."""
+
+    def __init__(self, name, baton: Baton, eval_set, max_frames: int, max_seconds: float, log=print):
+        self.name, self.baton, self.eval_set = name, baton, eval_set
+        self.max_frames, self.max_seconds = max_frames, max_seconds
+        self.elapsed = 0.0
+        self.evals = []  # dicts: frames, wall_s, success_rate, ...
+        self.error = None
+        self.updates = lambda: 0
+        self.log = log
+        self._t0 = None
+
+    def resume(self):
+        self.baton.wait(self.name)
+        self._t0 = time.perf_counter()
+
+    def pause(self):
+        self.elapsed += time.perf_counter() - self._t0
+        self._t0 = None
+
+    def evaluation_point(self, frames: int, policy) -> dict:
+        """Pause the clock, evaluate, record; stop (StopLearner) or hand over the baton and wait."""
+        self.pause()
+        res = self.eval_set.run(policy)
+        rec = dict(frames=int(frames), wall_s=self.elapsed, **res)
+        self.evals.append(rec)
+        self.log(f"[{self.name:9s}] frames {frames:8d}  wall {self.elapsed:7.1f} s  "
+                 f"eval success {res['success_rate']:.2f}  arrival {res['mean_arrival_time']:.2f} tau")
+        if res["success_rate"] >= LEVELS[-1] or frames >= self.max_frames or self.elapsed >= self.max_seconds:
+            raise StopLearner
+        self.baton.pass_on(self.name)
+        self.resume()
+        return res
+
+    def summary(self) -> dict:
+        out = {"evals": self.evals, "error": self.error}
+        for lvl in LEVELS:
+            hit = next((e for e in self.evals if e["success_rate"] >= lvl), None)
+            out[f"frames_to_{int(lvl * 100)}"] = hit["frames"] if hit else None
+            out[f"wall_s_to_{int(lvl * 100)}"] = hit["wall_s"] if hit else None
+        out["best_success"] = max((e["success_rate"] for e in self.evals), default=float("nan"))
+        out["frames"] = self.evals[-1]["frames"] if self.evals else 0
+        out["wall_s"] = self.evals[-1]["wall_s"] if self.evals else self.elapsed
+        return out
+
+    def run(self, body, threads: int):
+        """Thread target: wait for the first turn, run the learner, always drop out at the end."""
+        torch.set_num_threads(threads)  # OpenMP thread counts are per calling thread
+        try:
+            self.resume()
+            body()
+            if self._t0 is not None:
+                self.pause()
+        except StopLearner:
+            pass
+        except Exception as e:  # reported in the table, never hidden
+            self.error = f"{type(e).__name__}: {e}"
+            traceback.print_exc()
+        finally:
+            self.baton.finish(self.name)
+
+
+# ==== configuration ===============================================================================
+
+def compose_config(args):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base=None):
+        cfg = compose("config", overrides=TASK + list(args.overrides))
+    cfg.collector.total_frames = int(args.max_frames)
+    cfg.train.eval.every_frames = int(args.eval_every)
+    if args.eval_episodes:
+        cfg.train.eval.num_episodes = int(args.eval_episodes)
+    cfg.train.threads = int(args.threads)
+    cfg.train.logger.tensorboard = False
+    cfg.train.logger.progress = False
+    cfg.train.checkpoint.every_frames = 0
+    cfg.train.checkpoint.save_replay = False
+    cfg.env.device = "cpu"
+    fpb, n = int(cfg.collector.frames_per_batch), int(cfg.env.num_envs)
+    if args.eval_every % fpb or fpb % n:
+        raise SystemExit(f"--eval-every ({args.eval_every}) must be a multiple of collector.frames_per_batch ({fpb}), "
+                         f"itself a multiple of env.num_envs ({n})")
+    return cfg
+
+
+def make_eval_set(cfg):
+    """The fixed evaluation set, built exactly as the trainer builds its own."""
+    from mmtorchrl.agents.evaluation import FixedEvalSet
+    from mmtorchrl.factories import make_env
+
+    probe = make_env(cfg, num_envs=1)
+    e, c = cfg.train.eval, cfg.train.curriculum
+    dist = float(e.max_distance) if e.max_distance else probe.world_size * float(c.T_e)
+    return FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), dist, seed=int(e.seed))
+
+
+def make_curriculum(cfg, env):
+    from mmtorchrl.agents.curriculum import DistanceCurriculum
+    from mmtorchrl.agents.trainer import CURRICULUM_T_D
+
+    c = cfg.train.curriculum
+    T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[env.motor]
+    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), T_d, enabled=bool(c.enabled),
+                              min_distance=2 * env.task.threshold)
+
+
+# ==== mmtorchrl ===================================================================================
+
+class _EvalHook:
+    """Stands in for the trainer's eval set: every evaluation is an evaluation point of the Side."""
+
+    def __init__(self, side: Side, trainer):
+        self.side, self.trainer = side, trainer
+
+    def run(self, policy):
+        return self.side.evaluation_point(self.trainer.frames, policy)
+
+
+def mmtorchrl_learner(cfg, side: Side, run_dir: str):
+    from mmtorchrl.agents.trainer import Trainer
+
+    trainer = Trainer(cfg, run_dir=run_dir)
+    trainer.eval_set = _EvalHook(side, trainer)
+    side.updates = lambda: trainer.updates
+    return trainer.run
+
+
+# ==== Stable-Baselines3 ===========================================================================
+
+def sb3_learner(cfg, side: Side, seed: int):
+    import gymnasium
+    from stable_baselines3 import DDPG
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.her import HerReplayBuffer
+
+    from mmtorchrl.envs.gym import goal_conditioned_target, goal_observation, make_gym_env
+
+    a, col, rp = cfg.agent, cfg.collector, cfg.replay
+    n_envs = int(cfg.env.num_envs)
+    motor = cfg.motor.name
+    if a.encoder not in ("auto", "mlp"):
+        raise SystemExit("vs_sb3: free-space comparison uses the MLP encoder (agent.encoder=auto or mlp)")
+
+    class LocalTarget(BaseFeaturesExtractor):
+        """(heading, achieved goal, desired goal) -> local-frame target / target_range: mmtorchrl's input."""
+
+        def __init__(self, observation_space: gymnasium.spaces.Dict, target_range: float = 30.0):
+            super().__init__(observation_space, features_dim=2)
+            self.target_range = target_range
+
+        def forward(self, obs):
+            return goal_conditioned_target(obs["observation"], obs["achieved_goal"], obs["desired_goal"],
+                                           self.target_range)
+
+    lo, hi = np.array(ACTION_LOW[motor]), np.array(ACTION_HIGH[motor])
+
+    class AnnealedOU(ActionNoise):
+        """The trainer's OU process (same sigma, theta, dt; scale annealed linearly from eps_init to
+        eps_end over anneal_frames), expressed in SB3's [-1, 1]-scaled action units."""
+
+        def __init__(self):
+            super().__init__()
+            n = a.noise
+            self.sigma = float(n.sigma) * 2.0 / (hi - lo)  # raw units -> scaled units
+            self.theta, self.dt = float(n.theta), float(n.dt)
+            self.eps0, self.eps1 = float(n.eps_init), float(n.eps_end)
+            frames = int(n.anneal_frames) if n.anneal_frames else int(col.total_frames)
+            self.calls_to_end = max(frames // n_envs, 1)  # one call per motor per step
+            self.calls = 0
+            self.x = np.zeros_like(self.sigma)
+
+        def __call__(self):
+            self.x = self.x - self.theta * self.x * self.dt + self.sigma * math.sqrt(self.dt) * np.random.normal(
+                size=self.x.shape)
+            eps = max(self.eps1, self.eps0 - (self.eps0 - self.eps1) * self.calls / self.calls_to_end)
+            self.calls += 1
+            return (eps * self.x).astype(np.float32)
+
+        def reset(self):
+            self.x = np.zeros_like(self.sigma)
+
+    copies = float(rp.her_ratio) / (1.0 - float(rp.her_ratio))
+    if float(a.lr_actor) != float(a.lr_critic):
+        print("vs_sb3: SB3 has one learning rate; using agent.lr_actor for both networks")
+    venv = DummyVecEnv([lambda i=i: make_gym_env(cfg, seed=seed + 1 + i) for i in range(n_envs)])
+    venv.seed(seed)
+    model = DDPG(
+        "MultiInputPolicy", venv,
+        learning_rate=float(a.lr_actor), batch_size=int(a.batch_size), tau=float(a.tau), gamma=float(a.gamma),
+        buffer_size=max(int(int(rp.capacity) / (1.0 + copies)), 1000),  # real transitions, as the trainer's capacity
+        learning_starts=int(int(col.warmup_transitions) / (1.0 + copies)),
+        train_freq=(int(col.frames_per_batch) // n_envs, "step"), gradient_steps=int(col.updates_per_batch),
+        action_noise=VectorizedActionNoise(AnnealedOU(), n_envs),
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=int(round(copies)), goal_selection_strategy=str(rp.her_strategy)),
+        policy_kwargs=dict(net_arch=[int(h) for h in a.mlp_hidden], features_extractor_class=LocalTarget,
+                           features_extractor_kwargs=dict(target_range=30.0)),
+        seed=seed, device="cpu", verbose=0,
+    )
+    motor_envs = [e.motor_env for e in venv.envs]
+    curriculum = make_curriculum(cfg, motor_envs[0])
+    for e in motor_envs:
+        curriculum.advance(0, e)
+    low_t, high_t = torch.as_tensor(lo, dtype=torch.float32), torch.as_tensor(hi, dtype=torch.float32)
+
+    @torch.no_grad()
+    def policy(td):
+        """SB3's deterministic actor as a MotorEnv policy (for the shared FixedEvalSet)."""
+        env = side.eval_set.env
+        obs = goal_observation(env, td.get("pose"), td.get("desired_goal"), td.get("time"))
+        model.policy.set_training_mode(False)
+        scaled = model.policy.actor(obs)
+        td.set("action", low_t + (scaled + 1.0) * 0.5 * (high_t - low_t))
+        return td
+
+    every = int(cfg.train.eval.every_frames)
+
+    class Hook(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.next_eval = every
+
+        def _on_step(self) -> bool:
+            finished = int(np.sum(self.locals["dones"]))
+            if finished:
+                d = curriculum.advance(finished)
+                for e in motor_envs:
+                    e.max_target_distance = d
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += every
+                try:
+                    side.evaluation_point(self.num_timesteps, policy)
+                except StopLearner:
+                    return False
+            return True
+
+    side.updates = lambda: int(model._n_updates)
+    return lambda: model.learn(total_timesteps=int(col.total_frames), callback=Hook())
+
+
+# ==== report ======================================================================================
+
+def _fmt(v, unit=""):
+    if v is None:
+        return "not reached"
+    return f"{v:.1f}{unit}" if isinstance(v, float) else f"{v}{unit}"
+
+
+def _ratio(a, b):
+    return f"{b / a:.2f}x" if a and b else "-"
+
+
+def report(results: dict, log=print):
+    m, s = results["mmtorchrl"], results["sb3"]
+    rows = []
+    for lvl in LEVELS:
+        p = int(lvl * 100)
+        rows.append((f"wall-clock to {p}% (s)", m[f"wall_s_to_{p}"], s[f"wall_s_to_{p}"]))
+        rows.append((f"frames to {p}%", m[f"frames_to_{p}"], s[f"frames_to_{p}"]))
+    rows.append(("best eval success", m["best_success"], s["best_success"]))
+    rows.append(("frames run", m["frames"], s["frames"]))
+    rows.append(("wall-clock run (s)", m["wall_s"], s["wall_s"]))
+    fps = [r["frames"] / r["wall_s"] if r["wall_s"] else None for r in (m, s)]
+    rows.append(("frames per s (incl. updates)", *fps))
+    rows.append(("gradient updates", m["updates"], s["updates"]))
+    log("")
+    log(f"{'':32s} {'mmtorchrl':>14s} {'SB3':>14s} {'SB3 / mmtorchrl':>16s}")
+    for name, x, y in rows:
+        fx = _fmt(x) if not isinstance(x, float) else f"{x:.2f}"
+        fy = _fmt(y) if not isinstance(y, float) else f"{y:.2f}"
+        ratio = _ratio(x, y) if "success" not in name else "-"
+        log(f"{name:32s} {fx:>14s} {fy:>14s} {ratio:>16s}")
+    for k, r in results.items():
+        if r.get("error"):
+            log(f"{k} FAILED: {r['error']}")
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--max-frames", type=int, default=300_000, help="frame budget per learner")
+    ap.add_argument("--max-minutes", type=float, default=20.0, help="wall-clock budget per learner (own clock)")
+    ap.add_argument("--eval-every", type=int, default=12_800, help="frames between evaluations (turn length)")
+    ap.add_argument("--eval-episodes", type=int, default=0, help="size of the fixed evaluation set (0 = config)")
+    ap.add_argument("--threads", type=int, default=2, help="torch threads (both learners)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--first", choices=["mmtorchrl", "sb3"], default="mmtorchrl", help="who takes the first turn")
+    ap.add_argument("--json", default=None, help="write the results here")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides for both learners (after --)")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    cfg = compose_config(args)
+    cfg.env.seed = args.seed
+    print(f"task: {cfg.motor.name} {cfg.world.name} {cfg.task.name}, lam={cfg.env.lam}, num_envs={cfg.env.num_envs}, "
+          f"batch={cfg.agent.batch_size}, lr={cfg.agent.lr_actor}, gamma={cfg.agent.gamma}, tau={cfg.agent.tau}, "
+          f"hidden={list(cfg.agent.mlp_hidden)}, updates/batch={cfg.collector.updates_per_batch}/"
+          f"{cfg.collector.frames_per_batch} frames, her_ratio={cfg.replay.her_ratio}, threads={args.threads}",
+          flush=True)
+    order = [args.first, "sb3" if args.first == "mmtorchrl" else "mmtorchrl"]
+    baton = Baton(order)
+    log = lambda msg: print(msg, flush=True)  # noqa: E731
+    sides = {k: Side(k, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log) for k in order}
+    with tempfile.TemporaryDirectory() as run_dir:
+        bodies = {"mmtorchrl": mmtorchrl_learner(cfg, sides["mmtorchrl"], run_dir),
+                  "sb3": sb3_learner(cfg, sides["sb3"], args.seed)}
+        threads = [threading.Thread(target=sides[k].run, args=(bodies[k], args.threads), name=k) for k in order]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    results = {k: {**sides[k].summary(), "updates": sides[k].updates()} for k in ("mmtorchrl", "sb3")}
+    results["config"] = dict(args=vars(args), machine=f"{os.cpu_count()} CPUs, torch {torch.__version__}")
+    report(results, log)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1, default=str)
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""benchmarks/vs_sb3.py end to end at toy size: both learners train in turns on the same task and
+are scored on the same fixed evaluation set."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("vs_sb3", ROOT / "benchmarks" / "vs_sb3.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_vs_sb3_smoke(tmp_path, capsys):
+    vs = _module()
+    res = vs.main(["--max-frames", "1280", "--eval-every", "640", "--eval-episodes", "6", "--threads", "1",
+                   "--json", str(tmp_path / "r.json"), "--", "env.num_envs=16", "collector.frames_per_batch=320",
+                   "collector.updates_per_batch=2", "collector.warmup_transitions=400", "agent.mlp_hidden=[32,32]"])
+    for name in ("mmtorchrl", "sb3"):
+        r = res[name]
+        assert r["error"] is None
+        assert [e["frames"] for e in r["evals"]] == [640, 1280]
+        assert all(0.0 <= e["success_rate"] <= 1.0 for e in r["evals"])
+        assert r["updates"] > 0 and r["wall_s"] > 0
+    out = capsys.readouterr().out
+    assert "wall-clock to 90% (s)" in out and "frames to 95%" in out
+    assert (tmp_path / "r.json").stat().st_size > 0
+
+
+def test_both_learners_get_the_same_evaluation_set():
+    import argparse
+
+    import torch
+
+    vs = _module()
+    args = argparse.Namespace(overrides=[], max_frames=1280, eval_every=1280, eval_episodes=5, threads=1)
+    cfg = vs.compose_config(args)
+    a, b = vs.make_eval_set(cfg), vs.make_eval_set(cfg)
+    assert a.pose.shape == (5, 3)
+    assert torch.equal(a.pose, b.pose) and torch.equal(a.goal, b.goal)
+    assert float((a.goal - a.pose[:, :2]).norm(dim=-1).max()) <= 100.0 + 1e-4
+
+
+def test_baton_alternates_and_survives_a_finished_learner():
+    vs = _module()
+    baton = vs.Baton(["a", "b"])
+    assert baton.turn == "a"
+    baton.pass_on("a")
+    assert baton.turn == "b"
+    baton.finish("a")
+    baton.pass_on("b")
+    assert baton.turn == "b"  # alone now: keeps the turn
+    baton.finish("b")
+    assert baton.turn is None
