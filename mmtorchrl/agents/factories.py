@@ -116,7 +116,9 @@ def make_loss(cfg, actor, critic, action_spec):
     if a.loss == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=a.loss_function, delay_actor=True, delay_value=True)
     else:
-        loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2,
+        # one env's spec: the batched env's spec has a leading num_envs dimension
+        spec = action_spec[(0,) * (action_spec.ndim - 1)] if action_spec.ndim > 1 else action_spec
+        loss = TD3Loss(actor, critic, action_spec=spec, num_qvalue_nets=2,
                        policy_noise=float(a.td3.policy_noise), noise_clip=float(a.td3.noise_clip),
                        loss_function=a.loss_function, delay_actor=True, delay_qvalue=True,
                        deactivate_vmap=True)

@@ -182,7 +182,7 @@ class Trainer:
                 dist = self.curriculum.advance(ep["episodes"], self.env)
                 t0 = time.perf_counter()
                 flat = self.her(batch.select(*self.keys))
-                if flat.numel():
+                if flat.shape[0]:
                     self.replay.extend(flat.exclude("her_source"))
                 t_store = time.perf_counter() - t0
                 self.ou.step(batch.numel())

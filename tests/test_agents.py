@@ -1,0 +1,131 @@
+"""Networks (BN must not couple motors), curriculum, checkpoints and load_policy."""
+import math
+
+import pytest
+import torch
+from torch import nn
+
+import mmtorchrl
+from mmtorchrl import ConfigError
+from mmtorchrl.agents import Actor, Critic, DistanceCurriculum, NetConfig, load_policy, save_checkpoint
+from mmtorchrl.agents.factories import make_actor_critic
+from mmtorchrl.envs import MotorEnv
+
+
+def _obs(n, W=30, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (torch.randn(n, 2, generator=g) * 10, (torch.rand(n, 1, W, W, generator=g) < 0.3).to(torch.uint8),
+            torch.rand(n, 1, generator=g) * 5)
+
+
+@pytest.mark.parametrize("motor,dims", [("full_control", 2), ("rotor", 1), ("translator", 1)])
+@pytest.mark.parametrize("encoder", ["cnn", "mlp"])
+def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
+    net = NetConfig(motor, encoder=encoder, use_time=True)
+    target, sensor, time = _obs(16)
+    args = (target, sensor, time) if encoder == "cnn" else (target, time)
+    a = Actor(net)(*args)
+    assert a.shape == (16, dims)
+    lo = {"full_control": [-1, 0], "rotor": [-1], "translator": [0]}[motor]
+    assert bool((a >= torch.tensor(lo)).all()) and bool((a <= 1).all())
+    q = Critic(net)(*args, a)
+    assert q.shape == (16, 1)
+
+
+def test_batchnorm_does_not_couple_motors():
+    net = NetConfig("full_control", encoder="cnn")
+    actor, critic = make_actor_critic(net)
+    target, sensor, _ = _obs(8)
+    actor.train()  # even in train mode: collection/eval run without grad -> running statistics
+    other = sensor.clone()
+    other[1:] = 1 - other[1:]  # change every other motor's image
+    with torch.no_grad():
+        a = actor.module(target, sensor)
+        b = actor.module(target, other)
+    torch.testing.assert_close(a[0], b[0])
+    # a gradient step (train mode, grad enabled) does use batch statistics: the motors couple there only
+    a = actor.module(target, sensor)
+    b = actor.module(target, other)
+    assert not torch.allclose(a[0], b[0])
+    # a plain BatchNorm in train mode would couple motors at collection time too
+    bn = nn.BatchNorm2d(1).train()
+    x = sensor.float()
+    with torch.no_grad():
+        assert not torch.allclose(bn(x)[0], bn(torch.cat([x[:1], 1 - x[1:]]))[0])
+
+
+def test_target_networks_run_on_running_statistics():
+    # the loss's target nets get detached parameters (requires_grad False): no batch statistics, no updates
+    net = NetConfig("rotor", encoder="cnn")
+    actor = Actor(net).train()
+    for p in actor.parameters():
+        p.requires_grad_(False)
+    bn = actor.body.encoder.net[1]
+    before = bn.running_mean.clone()
+    target, sensor, _ = _obs(8)
+    actor(target, sensor)
+    assert torch.equal(before, bn.running_mean)
+
+
+def test_curriculum_eq8_rises_from_Ts_to_Te():
+    c = DistanceCurriculum(100.0, T_s=0.1, T_e=1.0, T_d=5000)
+    assert math.isclose(c.distance(0), 10.0)
+    assert math.isclose(c.distance(5000), 100 * (1 - 0.9 * math.exp(-1)))
+    assert c.distance(10**7) == pytest.approx(100.0)
+    ds = [c.distance(k) for k in range(0, 20000, 1000)]
+    assert all(x < y for x, y in zip(ds, ds[1:]))
+    env = MotorEnv("full_control", num_envs=2)
+    assert c.advance(5000, env) == env.max_target_distance == c.distance(5000)
+    assert DistanceCurriculum(100.0, enabled=False).distance(0) == 100.0
+    with pytest.raises(ConfigError, match="curriculum"):
+        DistanceCurriculum(100.0, T_d=0)
+
+
+def _write_policy(path, motor="full_control", W=30, encoder="cnn"):
+    net = NetConfig(motor, sensor_size=W, encoder=encoder)
+    actor = Actor(net)
+    meta = dict(motor=motor, R=1.0, world="free_space", task="navigation", W=W, lam=0.182)
+    save_checkpoint(path, {"meta": meta, "net": net.to_dict(), "actor": actor.state_dict()})
+    return actor
+
+
+def test_load_policy_maps_env_tensordict_to_action(tmp_path):
+    p = tmp_path / "checkpoints" / "last.pt"
+    actor = _write_policy(p)
+    assert not list(p.parent.glob(".*tmp*"))  # atomic write leaves no temporary file
+    policy = mmtorchrl.load_policy(p)
+    assert policy.meta["motor"] == "full_control" and set(policy.meta) >= {"motor", "R", "world", "task", "W", "lam"}
+    env = MotorEnv("full_control", num_envs=5, world="square_channel")
+    td = policy(env.reset())
+    assert td["action"].shape == (5, 2)
+    with torch.no_grad():
+        ref = actor.eval()(td["target"], td["sensor"])
+    torch.testing.assert_close(td["action"], ref)
+    td = env.step(td)
+    assert mmtorchrl.load_policy(tmp_path).meta == policy.meta  # a run dir works too
+    assert isinstance(mmtorchrl.list_pretrained(), list)
+
+
+def test_load_policy_rejects_other_motor_sensor_size_and_corrupt_files(tmp_path):
+    p = tmp_path / "a.pt"
+    _write_policy(p, motor="full_control", W=30)
+    with pytest.raises(ConfigError, match="motor"):
+        load_policy(p, env=MotorEnv("rotor", num_envs=2))
+    policy = load_policy(p)
+    with pytest.raises(ConfigError, match="sensor size"):
+        policy(MotorEnv("full_control", num_envs=2, sensor_size=20).reset())
+    env = MotorEnv("rotor", num_envs=2)
+    td = env.reset()
+    td["action"] = env.action_spec.rand()
+    with pytest.raises(ConfigError, match="motor"):
+        policy(td)
+    bad = tmp_path / "corrupt.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match="corrupt") as e:
+        load_policy(bad)
+    assert "\n" not in str(e.value)
+    torch.save({"hello": 1}, tmp_path / "foreign.pt")
+    with pytest.raises(ConfigError, match="not an mmtorchrl checkpoint"):
+        load_policy(tmp_path / "foreign.pt")
+    with pytest.raises(ConfigError, match="neither"):
+        load_policy("no_such_policy_name")

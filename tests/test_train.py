@@ -1,0 +1,117 @@
+"""train.py end to end: tiny runs for each motor/task and a channel world, the CLI, a multirun,
+kill + resume, determinism. The learning test is in test_train_learning.py."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+import mmtorchrl
+from mmtorchrl.agents.checkpoint import load_checkpoint
+from mmtorchrl.agents.trainer import train
+from mmtorchrl.envs import MotorEnv
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ["env.num_envs=8", "env.max_steps=10", "collector.frames_per_batch=64", "collector.total_frames=256",
+        "collector.updates_per_batch=2", "collector.warmup_transitions=64", "agent.batch_size=16",
+        "replay.capacity=4000", "train.eval.every_frames=128", "train.eval.num_episodes=4",
+        "train.checkpoint.every_frames=128", "train.logger.progress=false", "agent.mlp_hidden=[32,32]"]
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        return compose("config", overrides=TINY + list(overrides))
+
+
+@pytest.mark.parametrize("overrides", [
+    [],
+    ["motor=translator", "task=localization"],
+    ["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"],
+    ["task=timed_arrival", "agent=td3"],
+], ids=["full_control", "translator-localization", "rotor-square_channel", "timed_arrival-td3"])
+def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
+    s = train(_cfg(*overrides), run_dir=tmp_path)
+    assert s["frames"] == 256 and s["updates"] > 0 and s["episodes"] >= 0
+    assert 0.0 <= s["final_eval_success"] <= 1.0
+    rec = s["history"][-1]
+    for k in ("actor_loss", "critic_loss", "q_mean", "td_error", "curriculum_distance", "noise_scale",
+              "time/collect", "time/update", "time/frames_per_s"):
+        assert k in rec and rec[k] == rec[k], k  # present and not NaN
+    assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    last = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert last["frames"] == 256 and "replay" in last and "curriculum" in last and "opt_actor" in last
+    assert "target_actor_network_params" in str(list(last["loss"].keys()))
+    for name in ("last.pt", "best.pt"):
+        policy = mmtorchrl.load_policy(tmp_path / "checkpoints" / name)
+        m = policy.meta
+        env = MotorEnv(m["motor"], R=m["R"], world=m["world"], task=m["task"], num_envs=3, sensor_size=m["W"])
+        td = policy.check_env(env)(env.reset())
+        assert td["action"].shape == (3, env.action_dim)
+        assert env.action_spec.is_in(td["action"])
+
+
+def test_same_seed_same_first_losses(tmp_path):
+    a = train(_cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "a")["history"]
+    b = train(_cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "b")["history"]
+    c = train(_cfg("train.logger.tensorboard=false", "env.seed=1"), run_dir=tmp_path / "c")["history"]
+    first = [(h["critic_loss"], h["actor_loss"]) for h in a if "critic_loss" in h]
+    assert first and first == [(h["critic_loss"], h["actor_loss"]) for h in b if "critic_loss" in h]
+    assert first != [(h["critic_loss"], h["actor_loss"]) for h in c if "critic_loss" in h]
+
+
+def _cli(args, **kw):
+    env = dict(os.environ, RL_WARNINGS="0")
+    return subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=kw.pop("cwd", ROOT), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kw)
+
+
+def test_cli_kill_midway_and_resume(tmp_path):
+    run = tmp_path / "run"
+    args = TINY + ["collector.total_frames=100000", "train.eval.every_frames=0", f"hydra.run.dir={run}"]
+    p = _cli(args)
+    last = run / "checkpoints" / "last.pt"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and p.poll() is None:
+        if last.exists() and load_checkpoint(last)["frames"] >= 256:
+            break
+        time.sleep(0.5)
+    assert p.poll() is None, p.communicate()[0][-3000:]
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    ck = load_checkpoint(last)
+    frames = ck["frames"]
+    assert frames >= 256
+    # resume in-process up to frames + 256: counters and the replay memory carry on
+    cfg = _cfg("collector.total_frames=%d" % (frames + 256), f"resume={last}", "train.logger.tensorboard=false")
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(cfg, run_dir=run)
+    assert tr.frames == frames and tr.updates == ck["updates"] and tr.curriculum.episodes == ck["curriculum"]["episodes"]
+    size0 = len(tr.replay)
+    assert size0 > 0
+    s = tr.run()
+    assert s["frames"] == frames + 256
+    assert s["replay_size"] >= size0
+    assert tr.history[0]["frames"] == frames + 64
+    assert load_checkpoint(last)["frames"] == frames + 256
+
+
+def test_cli_run_and_multirun(tmp_path):
+    p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={tmp_path / 'single'}"])
+    out = p.communicate(timeout=240)[0]
+    assert p.returncode == 0, out[-3000:]
+    assert (tmp_path / "single" / "checkpoints" / "last.pt").exists()
+    sweep = tmp_path / "sweep"
+    p = _cli(["-m", "motor=rotor", "motor.R=1,3", "env.lam=0.194"] + TINY[:-1] +
+             ["train.eval.every_frames=0", "collector.total_frames=128", f"hydra.sweep.dir={sweep}"])
+    out = p.communicate(timeout=300)[0]
+    assert p.returncode == 0, out[-3000:]
+    runs = sorted(d.name for d in sweep.iterdir() if d.is_dir() and not d.name.startswith("."))
+    assert runs == ["rotor_R1_lam0.194_free_space_navigation_seed0", "rotor_R3_lam0.194_free_space_navigation_seed0"]
+    for r in runs:
+        assert mmtorchrl.load_policy(sweep / r / "checkpoints" / "last.pt").meta["R"] in (1.0, 3.0)
