@@ -1,0 +1,30 @@
+"""Every evaluation protocol and figure of the paper for any controllers, from one command.
+
+    python evaluate.py                                   # experiment=all, the paper's sizes, baselines
+    python evaluate.py experiment=free_space policies='[baseline@full_control,outputs/train/run1]'
+    python evaluate.py experiment=all evaluate=tiny      # tiny budget (smoke test)
+
+Writes <run dir>/<experiment>/results.json (every figure: n, mean, std, 95% CI per policy),
+raw series as CSV, paper-style PNGs (one experiment also a GIF), and TensorBoard images under
+<run dir>/tensorboard. Protocols: mmtorchrl/eval/protocols.py; sizes: conf/evaluate/*.yaml.
+"""
+from __future__ import annotations
+
+import os
+
+import hydra
+from omegaconf import DictConfig
+
+from mmtorchrl.eval.report import evaluate
+
+
+@hydra.main(config_path="conf", config_name="evaluate", version_base=None)
+def main(cfg: DictConfig):
+    out = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
+    summary = evaluate(cfg, out)
+    for name, path in summary.items():
+        print(f"{name}: {os.path.relpath(path)}")
+
+
+if __name__ == "__main__":
+    main()

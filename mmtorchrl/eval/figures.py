@@ -1,0 +1,308 @@
+"""Paper-style figures of the evaluation protocols (matplotlib, Agg), also sent to TensorBoard.
+
+Conventions as in the paper: lengths in a, times in tau, speeds in v_max; several controllers in
+one panel, one colour each; channels drawn with y (along the channel) horizontal.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .render import draw_world
+
+DPI = 100
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.spines.top": False, "axes.spines.right": False,
+                         "legend.frameon": False})
+    return plt
+
+
+def colors(k: int):
+    plt = _plt()
+    return [plt.cm.tab10(i % 10) for i in range(max(k, 1))]
+
+
+def save(fig, path: str, writer=None, tag: str | None = None):
+    """PNG at `path` and, with a SummaryWriter, the same figure as an image under `tag`."""
+    plt = _plt()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    if writer is not None:
+        writer.add_figure(tag or os.path.splitext(os.path.basename(path))[0], fig, close=False)
+    plt.close(fig)
+    return path
+
+
+def _np(x):
+    return x.detach().cpu().numpy() if hasattr(x, "detach") else np.asarray(x)
+
+
+def policy_maps(maps, xs, path, writer=None):
+    """Fig. 2: one row per policy, one panel per action (w' red/blue in [-1, 1], v' in [0, 1])."""
+    plt = _plt()
+    ncol = max(len(names) for _, names, _ in maps)
+    fig, axes = plt.subplots(len(maps), ncol, figsize=(3.4 * ncol, 2.9 * len(maps)), squeeze=False)
+    x = _np(xs)
+    ext = [x[0], x[-1], x[0], x[-1]]
+    for r, (label, names, act) in enumerate(maps):
+        for c in range(ncol):
+            ax = axes[r, c]
+            if c >= len(names):
+                ax.axis("off")
+                continue
+            name = names[c]
+            im = ax.imshow(_np(act[..., c]).T, origin="lower", extent=ext,
+                           cmap="coolwarm" if name == "w'" else "viridis",
+                           vmin=-1 if name == "w'" else 0, vmax=1)
+            ax.plot([0], [0], "k>", ms=7)
+            ax.set_title(f"{label}: {name}", fontsize=8)
+            ax.set_xlabel("target x / a")
+            ax.set_ylabel("target y / a")
+            fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig2_policy_maps")
+
+
+def local_trajectories(panels, path, writer=None):
+    """Fig. 3a-e: per policy, noise-free trajectories (top) and with Brownian motion (bottom)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(panels), figsize=(3.0 * len(panels), 6.0), squeeze=False)
+    for c, (label, targets, row) in enumerate(panels):
+        tg = _np(targets)
+        cols = colors(len(tg))
+        for r, noise in enumerate((False, True)):
+            ax = axes[r, c]
+            poses = _np(row[noise])
+            for k in range(poses.shape[1]):
+                ax.plot(poses[:, k, 0], poses[:, k, 1], lw=0.9, color=cols[k])
+                ax.plot(tg[k, 0], tg[k, 1], "*", ms=9, color=cols[k])
+            ax.plot([0], [0], "ko", ms=3)
+            lim = np.abs(tg).max() * 1.6
+            ax.set_xlim(-lim, lim)
+            ax.set_ylim(-lim, lim)
+            ax.set_aspect("equal")
+            ax.set_title(f"{label}\n{'with' if noise else 'without'} Brownian motion", fontsize=8)
+            ax.set_xlabel("x / a")
+            ax.set_ylabel("y / a")
+    fig.tight_layout()
+    return save(fig, path, writer, "fig3ae_local_trajectories")
+
+
+def animate_trajectories(panels, path, frames: int = 50, fps: int = 10):
+    """GIF of the noisy local trajectories, every policy in its own panel (PillowWriter)."""
+    plt = _plt()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.8), squeeze=False)
+    lines, dots, data = [], [], []
+    for c, (label, targets, row) in enumerate(panels):
+        ax = axes[0, c]
+        tg = _np(targets)
+        poses = _np(row[True])
+        cols = colors(len(tg))
+        lim = np.abs(tg).max() * 1.6
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_aspect("equal")
+        ax.set_title(label, fontsize=8)
+        for k in range(poses.shape[1]):
+            ax.plot(tg[k, 0], tg[k, 1], "*", ms=8, color=cols[k])
+            (ln,) = ax.plot([], [], lw=0.8, color=cols[k])
+            (dt,) = ax.plot([], [], "o", ms=3, color=cols[k])
+            lines.append(ln)
+            dots.append(dt)
+            data.append(poses[:, k])
+    T = max(len(d) for d in data)
+    idx = np.unique(np.linspace(1, T, min(frames, T)).astype(int))
+
+    def update(i):
+        for ln, dt, d in zip(lines, dots, data):
+            ln.set_data(d[:i, 0], d[:i, 1])
+            dt.set_data(d[i - 1:i, 0], d[i - 1:i, 1])
+        return lines + dots
+
+    anim = FuncAnimation(fig, update, frames=idx, blit=True)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=60)
+    plt.close(fig)
+    return path
+
+
+def distance_vs_time(curves, path, writer=None):
+    """Fig. 3f (no noise) and g (noise): motor-target distance vs time, mean and one run."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), squeeze=False)
+    labels = list(dict.fromkeys(c[0] for c in curves))
+    cols = dict(zip(labels, colors(len(labels))))
+    for label, noise, times, dist in curves:
+        ax = axes[0, int(noise)]
+        t, d = _np(times), _np(dist)
+        ax.plot(t, d.mean(1), color=cols[label], lw=1.4, label=label)
+        ax.plot(t, d[:, 0], color=cols[label], lw=0.6, alpha=0.5)
+    for k, ax in enumerate(axes[0]):
+        ax.axhline(1.0, color="grey", ls=":", lw=0.8)
+        ax.set_xlabel("t / tau")
+        ax.set_ylabel("|r - r_T| / a")
+        ax.set_title("target 10a ahead, " + ("with" if k else "without") + " Brownian motion (mean; thin: one run)",
+                     fontsize=8)
+    axes[0, 1].legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig3fg_distance_vs_time")
+
+
+def transport(curves, path, writer=None, v_max: float = 20.0, title: str = "", tag: str = "transport", ax=None):
+    """Mean travelled distance along the target direction vs time, +- std, dashed: v_max t."""
+    plt = _plt()
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    cols = colors(len(curves))
+    tmax = 0.0
+    for (label, times, along), col in zip(curves, cols):
+        t, a = _np(times), _np(along)
+        m, s = a.mean(1), a.std(1)
+        ax.plot(t, m, color=col, lw=1.3, label=label)
+        ax.fill_between(t, m - s, m + s, color=col, alpha=0.15, lw=0)
+        tmax = max(tmax, float(t[-1]))
+    ax.plot([0, tmax], [0, v_max * tmax], "k--", lw=0.8, label="v_max t")
+    ax.set_xlabel("t / tau")
+    ax.set_ylabel("travelled distance / a")
+    ax.set_title(title, fontsize=8)
+    ax.legend(fontsize=7)
+    if own:
+        fig.tight_layout()
+        return save(fig, path, writer, tag)
+
+
+def trajectory_panels(trajs, obstacle_map, path, writer=None, tag="trajectories", targets=None):
+    """One panel per policy with a few trajectories ((T, k, 3) array or list of (T_i, 3))."""
+    plt = _plt()
+    n = max(1, len(trajs))
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
+    for ax, (label, tr) in zip(axes[0], trajs):
+        items = [tr[:, k] for k in range(tr.shape[1])] if hasattr(tr, "shape") else list(tr)
+        for k, p in enumerate(items):
+            p = _np(p)
+            ax.plot(p[:, 0], p[:, 1], lw=0.8, color=colors(len(items))[k])
+            ax.plot(p[0, 0], p[0, 1], "ko", ms=3)
+        if targets is not None:
+            tg = _np(targets).reshape(-1, 2)
+            ax.plot(tg[:, 0], tg[:, 1], "*", color="crimson", ms=10)
+        ax.set_title(label, fontsize=8)
+        ax.set_xlabel("x / a")
+        ax.set_ylabel("y / a")
+        ax.set_aspect("equal", adjustable="datalim")
+    fig.tight_layout()
+    return save(fig, path, writer, tag)
+
+
+def sigma_vs_lambda(curves, path, writer=None):
+    """Fig. 4c: steady-state localization error vs disturbance lambda, 95% CI error bars."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    for (label, lams, means, cis), col in zip(curves, colors(len(curves))):
+        m = np.array([np.nan if v is None else v for v in means], dtype=float)
+        lo = np.array([np.nan if c[0] is None else c[0] for c in cis], dtype=float)
+        hi = np.array([np.nan if c[1] is None else c[1] for c in cis], dtype=float)
+        yerr = np.nan_to_num(np.stack([m - lo, hi - m]), nan=0.0)
+        ax.errorbar(lams, m, yerr=yerr, color=col, marker="o", ms=3, lw=1.1, capsize=2, label=label)
+    ax.set_xlabel("lambda")
+    ax.set_ylabel("sigma = <|r - r_T|> / a")
+    ax.set_title("localization error (steady state, 95% CI)", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig4c_sigma_vs_lambda")
+
+
+def channel_trajectories(panels, worlds, path, writer=None):
+    """Fig. 5a-d: one row per policy, one column per channel, a few trajectories each."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(panels), len(worlds), figsize=(5.2 * len(worlds), 1.9 * len(panels)),
+                             squeeze=False)
+    for r, (label, per_world) in enumerate(panels):
+        for c, world in enumerate(worlds):
+            ax = axes[r, c]
+            omap, trajs, goal = per_world[world]
+            draw_world(ax, omap)
+            for k, p in enumerate(trajs):
+                p = _np(p)
+                ax.plot(p[:, 1], p[:, 0], lw=0.8, color=colors(len(trajs))[k])
+            g = _np(goal).reshape(-1)
+            ax.plot(g[1], g[0], "*", color="crimson", ms=9)
+            ax.set_aspect("equal")
+            ax.set_title(f"{label}, {world.replace('_', ' ')}", fontsize=8)
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.tight_layout()
+    return save(fig, path, writer, "fig5ad_channel_trajectories")
+
+
+def channel_transport(curves_by_world, path, writer=None):
+    """Fig. 5e: transport in the unbounded square and cross channels."""
+    plt = _plt()
+    worlds = list(curves_by_world)
+    fig, axes = plt.subplots(1, len(worlds), figsize=(4.8 * len(worlds), 3.4), squeeze=False)
+    for ax, w in zip(axes[0], worlds):
+        transport(curves_by_world[w], None, ax=ax, title=f"unbounded {w.replace('_', ' ')}")
+    fig.tight_layout()
+    return save(fig, path, writer, "fig5e_channel_transport")
+
+
+def _hist(ax, x, bins, lo, hi, color, label):
+    x = _np(x)
+    x = x[np.isfinite(x)]
+    if x.size:
+        ax.hist(x, bins=bins, range=(lo, hi), density=True, histtype="step", lw=1.3, color=color, label=label)
+
+
+def first_passage(hists, worlds, path, writer=None, bins: int = 40):
+    """Fig. 5f: first-passage time distributions, square vs cross, one panel per policy (log y)."""
+    plt = _plt()
+    labels = list(dict.fromkeys(h[0] for h in hists))
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.0), squeeze=False)
+    cols = dict(zip(worlds, colors(len(worlds))))
+    for ax, label in zip(axes[0], labels):
+        mine = [h for h in hists if h[0] == label]
+        vals = np.concatenate([_np(h[2]) for h in mine])
+        vals = vals[np.isfinite(vals)]
+        hi = float(vals.max()) if vals.size else 1.0
+        for _, world, fa in mine:
+            _hist(ax, fa, bins, 0.0, hi, cols[world], world.replace("_", " "))
+        ax.set_yscale("log")
+        ax.set_xlabel("first passage time / tau")
+        ax.set_ylabel("probability density")
+        ax.set_title(label, fontsize=8)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig5f_first_passage")
+
+
+def arrival_histograms(hists, T_c, path, writer=None, bins: int = 40):
+    """Fig. 6d: arrival-time histograms with and without the arrival-time constraint."""
+    plt = _plt()
+    labels = list(dict.fromkeys(h[0] for h in hists))
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.0), squeeze=False)
+    cols = {"unconstrained": "tab:blue", "constrained": "tab:red"}
+    for ax, label in zip(axes[0], labels):
+        mine = [h for h in hists if h[0] == label]
+        vals = np.concatenate([_np(h[2]) for h in mine])
+        vals = vals[np.isfinite(vals)]
+        hi = max(float(vals.max()) if vals.size else 0.0, T_c) * 1.05
+        for _, name, fa in mine:
+            _hist(ax, fa, bins, 0.0, hi, cols.get(name, "k"), name)
+        ax.axvline(T_c, color="grey", ls="--", lw=0.8)
+        ax.set_xlabel("arrival time / tau")
+        ax.set_ylabel("probability density")
+        ax.set_title(label, fontsize=8)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig6d_arrival_histograms")
+

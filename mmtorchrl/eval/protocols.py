@@ -1,0 +1,429 @@
+"""Evaluation protocols of SPEC's evaluation table (paper Methods 5.2), for any policy.
+
+A policy is anything with `policy(td) -> td` writing td["action"] and a `.meta` dict: a trained
+checkpoint or shipped name (`mmtorchrl.load_policy`) or a classical baseline
+(`baseline[:kind][@motor[_R<r>]]`, see `mmtorchrl.eval.baselines`). Each protocol runs all of its
+runs as one MotorEnv batch, returns a results dict of figures, each {label: summary(n, mean,
+std, ci95)}, and writes raw series as CSV and the paper-style figures as PNG (and to TensorBoard)
+through `mmtorchrl.eval.figures`.
+"""
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass, field
+from typing import Callable
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from ..envs import MotorEnv
+from ..physics.motors import ConfigError
+from . import figures
+from .baselines import make_baseline, parse_baseline
+from .stats import proportion, summary
+
+EXPERIMENTS = ("policy_maps", "local", "free_space", "localization", "channels", "timed_arrival")
+DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
+CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}
+
+
+# ---- policies --------------------------------------------------------------------------------
+@dataclass
+class PolicyEntry:
+    """One controller under evaluation: label, meta and a factory binding it to an env."""
+
+    spec: str
+    label: str
+    meta: dict
+    make: Callable  # make(env, kind=None) -> policy
+    is_baseline: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+def load_learned(spec: str, device):
+    """mmtorchrl.load_policy, imported lazily so the baselines work without the training stack."""
+    try:
+        from .. import load_policy
+    except ImportError as e:
+        raise ConfigError(f"policy {spec!r}: mmtorchrl.load_policy is unavailable ({e}); "
+                          "use a baseline: baseline[:kind][@motor[_R<r>]]") from None
+    return load_policy(spec, device)
+
+
+def motor_label(motor: str, R) -> str:
+    return f"rotor R={R:g}" if motor == "rotor" else motor.replace("_", "-")
+
+
+def resolve_policy(spec, device="cpu", default_motor: str = "full_control", baseline_params=None) -> PolicyEntry:
+    spec = str(spec)
+    if spec.startswith("baseline"):
+        kind, motor, R = parse_baseline(spec)
+        motor = motor or default_motor
+        R = DEFAULT_R[motor] if R is None else R
+        params = dict(baseline_params or {})
+        meta = dict(motor=motor, R=R, world=None, task=None, W=30, lam=None, kind="baseline")
+
+        def make(env, kind_override=None, _kind=kind):
+            return make_baseline(env, kind_override or _kind, **params)
+
+        return PolicyEntry(spec, f"{motor_label(motor, R)} (baseline)", meta, make, True, dict(kind=kind))
+    policy = load_learned(spec, device)
+    meta = dict(getattr(policy, "meta", {}) or {})
+    if meta.get("motor") is None:
+        raise ConfigError(f"policy {spec!r}: has no meta['motor']; cannot build an env for it")
+    meta.setdefault("R", DEFAULT_R[meta["motor"]])
+    name = os.path.splitext(os.path.basename(spec.rstrip("/")))[0] or spec
+    return PolicyEntry(spec, f"{motor_label(meta['motor'], meta['R'])} ({name})", meta,
+                       lambda env, kind_override=None: policy)
+
+
+def resolve_policies(specs, device="cpu", baseline_params=None) -> list:
+    if isinstance(specs, str):
+        specs = [specs]
+    entries = [resolve_policy(s, device, baseline_params=baseline_params) for s in specs]
+    if not entries:
+        raise ConfigError("policies: give at least one policy (a checkpoint, a pretrained name or baseline[...])")
+    labels = [e.label for e in entries]
+    for e in entries:  # disambiguate duplicate labels
+        if labels.count(e.label) > 1:
+            e.label = f"{e.label} [{e.spec}]"
+    return entries
+
+
+# ---- rollouts --------------------------------------------------------------------------------
+@dataclass
+class Settings:
+    device: str = "cpu"
+    seed: int = 0
+    progress: bool = True
+    backend: str = "auto"
+
+
+def make_env_for(entry: PolicyEntry, st: Settings, n: int, world="free_space", task="navigation",
+                 periodic=False, lam=None, brownian=True, T_c=5.0, seed_offset=0) -> MotorEnv:
+    m = entry.meta
+    return MotorEnv(motor=m["motor"], R=m["R"], world=world, task=task, num_envs=int(n), lam=lam,
+                    brownian=brownian, max_steps=None, device=st.device, seed=st.seed + seed_offset,
+                    periodic=periodic, sensor_size=int(m.get("W") or 30), T_c=T_c, backend=st.backend)
+
+
+def start_state(env, pose, goal) -> TensorDict:
+    n, dev = env.num_envs, env.device
+    pose = torch.as_tensor(pose, dtype=torch.float32, device=dev).reshape(-1, 3).expand(n, 3).clone()
+    goal = torch.as_tensor(goal, dtype=torch.float32, device=dev).reshape(-1, 2).expand(n, 2).clone()
+    return env.reset(TensorDict(pose=pose, desired_goal=goal, batch_size=[n], device=dev), set_state=True)
+
+
+@torch.no_grad()
+def rollout(env, policy, td, steps: int, record_every: int | None = 1, stop_on_arrival=False,
+            on_step=None, desc: str | None = None, progress=True):
+    """Run `steps` control steps from reset tensordict `td`. Returns dict(poses (T', N, 3) on CPU
+    recorded every `record_every` steps (incl. the start; None: not recorded), times (T',),
+    first_arrival (N,) = first time |r - r_T| < threshold (NaN if never), final td)."""
+    from tqdm.auto import tqdm
+
+    n, t_c = env.num_envs, env.params.t_c
+    thr = env.task.threshold
+    goal = td.get("desired_goal")
+    first = torch.full((n,), float("nan"), device=env.device)
+    poses, times = [], []
+    if record_every:
+        poses.append(td.get("pose").cpu())
+        times.append(0.0)
+    bar = tqdm(range(steps), desc=desc, leave=False, disable=not progress, mininterval=1.0)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for k in bar:
+            td = step_mdp(env.step(policy(td)), keep_other=False)
+            pose = td.get("pose")
+            d = (pose[:, :2] - goal).norm(dim=-1)
+            first = torch.where(torch.isnan(first) & (d < thr), (k + 1) * t_c, first)
+            if on_step is not None:
+                on_step(k, td, d)
+            if record_every and (k + 1) % record_every == 0:
+                poses.append(pose.cpu())
+                times.append((k + 1) * t_c)
+            if stop_on_arrival and not bool(torch.isnan(first).any()):
+                break
+    bar.close()
+    out = dict(first_arrival=first.cpu(), td=td)
+    if record_every:
+        out["poses"] = torch.stack(poses, 0)
+        out["times"] = torch.tensor(times)
+    return out
+
+
+def steps_for(duration: float, t_c: float = 0.1) -> int:
+    return max(1, int(round(float(duration) / t_c)))
+
+
+def write_csv(path, header, rows):
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+def _f(x):
+    return float(f"{float(x):.6g}")
+
+
+def _truncate_at_arrival(poses, first_arrival, times):
+    """Per-motor (T_i, 3) arrays ending at the first arrival (the episode end of a navigation task)."""
+    out = []
+    for i in range(poses.shape[1]):
+        t = first_arrival[i]
+        end = poses.shape[0] if torch.isnan(t) else int(torch.searchsorted(times, t).item()) + 1
+        out.append(poses[:end, i])
+    return out
+
+
+# ---- protocols -------------------------------------------------------------------------------
+@torch.no_grad()
+def policy_maps(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 2: actions of a motor at (0, 0), theta = 0, over a grid of target positions."""
+    ext, pts = float(cfg.extent), int(cfg.points)
+    xs = torch.linspace(-ext, ext, pts)
+    gx, gy = torch.meshgrid(xs, xs, indexing="ij")
+    goals = torch.stack([gx, gy], -1).reshape(-1, 2)
+    res, maps, rows = {}, [], []
+    for e in entries:
+        env = make_env_for(e, st, goals.shape[0], task=e.meta.get("task") or "navigation")
+        td = start_state(env, torch.zeros(3), goals.to(env.device))
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            act = e.make(env)(td).get("action").cpu().reshape(pts, pts, -1)
+        names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[e.meta["motor"]]
+        maps.append((e.label, names, act))
+        for k, name in enumerate(names):
+            res.setdefault(f"fig2_policy_map_{name[0]}", {})[e.label] = summary(act[..., k], unit="normalised")
+        for i in range(pts):
+            for j in range(pts):
+                rows.append([e.label, _f(xs[i]), _f(xs[j])] + [_f(a) for a in act[i, j]])
+    write_csv(os.path.join(out, "policy_maps.csv"), ["policy", "target_x", "target_y", "action_0", "action_1"], rows)
+    figures.policy_maps(maps, xs, os.path.join(out, "fig2_policy_maps.png"), writer)
+    return res
+
+
+@torch.no_grad()
+def local(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 3: trajectories to nearby targets with and without Brownian motion (a-e), and
+    motor-target distance vs time for a target 10a ahead (f: no noise, g: noise)."""
+    res = {}
+    steps = steps_for(cfg.duration)
+    panels = []
+    for e in entries:
+        targets = cfg.targets_translator if e.meta["motor"] == "translator" else cfg.targets
+        targets = torch.tensor([list(t) for t in targets], dtype=torch.float32)
+        row = {}
+        for noise in (False, True):
+            env = make_env_for(e, st, len(targets), task="localization", brownian=noise, seed_offset=1)
+            td = start_state(env, torch.zeros(3), targets.to(env.device))
+            r = rollout(env, e.make(env), td, steps, desc=f"local {e.label}", progress=st.progress)
+            row[noise] = r["poses"]
+        panels.append((e.label, targets, row))
+    figures.local_trajectories(panels, os.path.join(out, "fig3ae_local_trajectories.png"), writer)
+    if cfg.get("animation", True):
+        figures.animate_trajectories(panels, os.path.join(out, "fig3_local_trajectories.gif"),
+                                     frames=int(cfg.get("animation_frames", 50)))
+    # distance vs time, target 10a ahead
+    ahead = torch.tensor([[float(cfg.ahead_distance), 0.0]])
+    n = int(cfg.runs)
+    dsteps = steps_for(cfg.distance_duration)
+    curves, rows = [], []
+    t_ss = float(cfg.steady_from)
+    for e in entries:
+        for noise in (False, True):
+            env = make_env_for(e, st, n, task="localization", brownian=noise, seed_offset=2)
+            td = start_state(env, torch.zeros(3), ahead.to(env.device))
+            r = rollout(env, e.make(env), td, dsteps, desc=f"distance {e.label}", progress=st.progress)
+            dist = (r["poses"][:, :, :2] - ahead).norm(dim=-1)  # (T, n)
+            key = "noise" if noise else "no_noise"
+            res.setdefault(f"fig3_first_arrival_{key}", {})[e.label] = summary(r["first_arrival"], unit="tau")
+            ss = dist[r["times"] >= t_ss]
+            res.setdefault(f"fig3_steady_distance_{key}", {})[e.label] = summary(ss.mean(0), unit="a",
+                                                                                  from_tau=t_ss)
+            curves.append((e.label, noise, r["times"], dist))
+            mean = dist.mean(1)
+            rows += [[e.label, int(noise), _f(t), _f(m), _f(dist[k, 0])] for k, (t, m) in
+                     enumerate(zip(r["times"], mean))]
+    write_csv(os.path.join(out, "distance_vs_time.csv"),
+              ["policy", "brownian", "time_tau", "mean_distance_a", "run0_distance_a"], rows)
+    figures.distance_vs_time(curves, os.path.join(out, "fig3fg_distance_vs_time.png"), writer)
+    return res
+
+
+@torch.no_grad()
+def free_space(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 4a,b: n runs from (0,0,0) towards (1000,0) for `duration`; transport = mean displacement
+    along the target direction / (t v_max)."""
+    res, curves, trajs, rows = {}, [], [], []
+    n, steps = int(cfg.runs), steps_for(cfg.duration)
+    goal = torch.tensor([list(cfg.goal)], dtype=torch.float32)
+    u = goal[0] / goal[0].norm()
+    for e in entries:
+        env = make_env_for(e, st, n, seed_offset=3)
+        td = start_state(env, torch.zeros(3), goal.to(env.device))
+        r = rollout(env, e.make(env), td, steps, record_every=int(cfg.record_every), desc=f"transport {e.label}",
+                    progress=st.progress)
+        along = r["poses"][:, :, :2] @ u  # (T, n)
+        T = r["times"][-1].item()
+        v = env.params.v_max
+        res.setdefault("fig4b_transport", {})[e.label] = summary(along[-1] / (T * v), unit="v_max")
+        curves.append((e.label, r["times"], along))
+        trajs.append((e.label, r["poses"][:, : int(cfg.show)]))
+        rows += [[e.label, _f(t), _f(a.mean()), _f(a.std())] for t, a in zip(r["times"], along)]
+    write_csv(os.path.join(out, "free_space_transport.csv"), ["policy", "time_tau", "mean_distance_a", "std_a"], rows)
+    figures.transport(curves, os.path.join(out, "fig4b_transport.png"), writer, v_max=20.0,
+                      title="free-space transport towards (1000, 0)", tag="fig4b_transport")
+    figures.trajectory_panels(trajs, None, os.path.join(out, "fig4a_trajectories.png"), writer, tag="fig4a",
+                              targets=None)
+    return res
+
+
+@torch.no_grad()
+def localization(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 4c: steady-state localization error sigma = <|r - r_T|> vs lambda (localization task)."""
+    res, rows, curves = {}, [], []
+    n, steps = int(cfg.runs), steps_for(cfg.duration)
+    warm = steps_for(cfg.warmup)
+    goal = torch.tensor([list(cfg.goal)], dtype=torch.float32)
+    for e in entries:
+        sig_mean, sig_ci = [], []
+        for li, lam in enumerate(cfg.lambdas):
+            env = make_env_for(e, st, n, task="localization", lam=float(lam), seed_offset=10 + li)
+            td = start_state(env, torch.zeros(3), goal.to(env.device))
+            acc = torch.zeros(n, device=env.device)
+
+            def on_step(k, td, d, acc=acc):
+                if k >= warm:
+                    acc.add_(d)
+
+            rollout(env, e.make(env), td, warm + steps, record_every=None, on_step=on_step,
+                    desc=f"sigma {e.label} lam={lam}", progress=st.progress)
+            sigma = (acc / steps).cpu()
+            s = summary(sigma, unit="a", lam=float(lam), steady_tau=float(cfg.duration))
+            res.setdefault("fig4c_sigma_vs_lambda", {}).setdefault(e.label, []).append(s)
+            sig_mean.append(s["mean"])
+            sig_ci.append(s["ci95"])
+            rows += [[e.label, _f(lam), i, _f(x)] for i, x in enumerate(sigma)]
+        curves.append((e.label, [float(x) for x in cfg.lambdas], sig_mean, sig_ci))
+    write_csv(os.path.join(out, "sigma_vs_lambda.csv"), ["policy", "lambda", "run", "sigma_a"], rows)
+    figures.sigma_vs_lambda(curves, os.path.join(out, "fig4c_sigma_vs_lambda.png"), writer)
+    return res
+
+
+@torch.no_grad()
+def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 5: trajectories in the finite square and cross channels (a-d), transport in the
+    unbounded (periodic) channels (e), first-passage times (14,5,0) -> end of channel (f)."""
+    res, rows, fp_rows = {}, [], []
+    worlds = list(cfg.worlds)
+    start = torch.tensor([list(cfg.start)], dtype=torch.float32)
+    traj_panels, curves, hists = [], {w: [] for w in worlds}, []
+    for e in entries:
+        per_world = {}
+        for wi, world in enumerate(worlds):
+            goal = torch.tensor([CHANNEL_GOALS[world]])
+            # first passage in the finite channel; its first runs are the trajectories drawn
+            n = int(cfg.first_passage_runs)
+            env = make_env_for(e, st, n, world=world, seed_offset=20 + wi)
+            td = start_state(env, start, goal.to(env.device))
+            r = rollout(env, e.make(env), td, steps_for(cfg.first_passage_max), stop_on_arrival=True,
+                        desc=f"first passage {e.label} {world}", progress=st.progress)
+            fa = r["first_arrival"]
+            res.setdefault(f"fig5f_first_passage_{world}", {})[e.label] = summary(
+                fa, unit="tau", arrived=proportion(int((~torch.isnan(fa)).sum()), n),
+                median=float(fa[~torch.isnan(fa)].median()) if (~torch.isnan(fa)).any() else None,
+                max_tau=float(cfg.first_passage_max))
+            fp_rows += [[e.label, world, i, _f(x)] for i, x in enumerate(fa)]
+            per_world[world] = (env.obstacle_map.cpu(), _truncate_at_arrival(r["poses"][:, : int(cfg.show)],
+                                                                              fa[: int(cfg.show)], r["times"]), goal)
+            hists.append((e.label, world, fa))
+            # transport in the unbounded channel
+            n = int(cfg.transport_runs)
+            env = make_env_for(e, st, n, world=world, periodic=True, seed_offset=30 + wi)
+            far = torch.tensor([[start[0, 0], start[0, 1] + float(cfg.transport_goal_distance)]])
+            td = start_state(env, start, far.to(env.device))
+            r = rollout(env, e.make(env), td, steps_for(cfg.transport_duration), record_every=int(cfg.record_every),
+                        desc=f"channel transport {e.label} {world}", progress=st.progress)
+            along = r["poses"][:, :, 1] - start[0, 1]
+            T = r["times"][-1].item()
+            res.setdefault(f"fig5e_transport_{world}", {})[e.label] = summary(along[-1] / (T * env.params.v_max),
+                                                                               unit="v_max")
+            curves[world].append((e.label, r["times"], along))
+            rows += [[e.label, world, _f(t), _f(a.mean()), _f(a.std())] for t, a in zip(r["times"], along)]
+        traj_panels.append((e.label, per_world))
+    write_csv(os.path.join(out, "channel_transport.csv"), ["policy", "world", "time_tau", "mean_distance_a", "std_a"],
+              rows)
+    write_csv(os.path.join(out, "first_passage.csv"), ["policy", "world", "run", "first_passage_tau"], fp_rows)
+    figures.channel_trajectories(traj_panels, worlds, os.path.join(out, "fig5ad_channel_trajectories.png"), writer)
+    figures.channel_transport(curves, os.path.join(out, "fig5e_channel_transport.png"), writer)
+    figures.first_passage(hists, worlds, os.path.join(out, "fig5f_first_passage.png"), writer,
+                          bins=int(cfg.bins))
+    return res
+
+
+@torch.no_grad()
+def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Fig. 6: (0,0,0) -> (20,20) with arrival constraint T_c. Baselines run unconstrained (steer)
+    and constrained (timed); a learned policy is constrained if it was trained on timed_arrival."""
+    res, rows, hists, trajs = {}, [], [], []
+    n, steps = int(cfg.runs), steps_for(cfg.max_duration)
+    T_c = float(cfg.T_c)
+    goal = torch.tensor([list(cfg.goal)], dtype=torch.float32)
+    for e in entries:
+        if e.is_baseline:
+            variants = [("unconstrained", "steer"), ("constrained", "timed")]
+        else:
+            variants = [("constrained" if e.meta.get("task") == "timed_arrival" else "unconstrained", None)]
+        for name, kind in variants:
+            env = make_env_for(e, st, n, task="timed_arrival", T_c=T_c, seed_offset=40)
+            td = start_state(env, torch.zeros(3), goal.to(env.device))
+            pol = e.make(env, kind) if kind else e.make(env)
+            r = rollout(env, pol, td, steps, stop_on_arrival=True, desc=f"timed {e.label} {name}",
+                        progress=st.progress)
+            fa = r["first_arrival"]
+            ok = ~torch.isnan(fa)
+            early = int((fa[ok] < T_c - 1e-6).sum())
+            label = f"{e.label} {name}"
+            res.setdefault("fig6d_arrival_time", {})[label] = summary(
+                fa, unit="tau", T_c=T_c, early=proportion(early, n), arrived=proportion(int(ok.sum()), n),
+                on_time=proportion(int(ok.sum()) - early, n),
+                median=float(fa[ok].median()) if ok.any() else None)
+            rows += [[e.label, name, i, _f(x)] for i, x in enumerate(fa)]
+            hists.append((e.label, name, fa))
+            if name == "constrained":
+                trajs.append((label, _truncate_at_arrival(r["poses"][:, : int(cfg.show)], fa[: int(cfg.show)],
+                                                          r["times"])))
+    write_csv(os.path.join(out, "arrival_times.csv"), ["policy", "variant", "run", "arrival_tau"], rows)
+    figures.trajectory_panels(trajs, None, os.path.join(out, "fig6ac_timed_trajectories.png"), writer, tag="fig6ac",
+                              targets=goal)
+    figures.arrival_histograms(hists, T_c, os.path.join(out, "fig6d_arrival_histograms.png"), writer,
+                               bins=int(cfg.bins))
+    return res
+
+
+PROTOCOLS = dict(policy_maps=policy_maps, local=local, free_space=free_space, localization=localization,
+                 channels=channels, timed_arrival=timed_arrival)
+
+
+def experiment_names(experiment) -> list:
+    names = list(EXPERIMENTS) if experiment == "all" else (
+        [experiment] if isinstance(experiment, str) else list(experiment))
+    for nme in names:
+        if nme not in PROTOCOLS:
+            raise ConfigError(f"experiment: unknown {nme!r}; allowed: all, {', '.join(EXPERIMENTS)}")
+    return names
+
+
+def run_experiment(name: str, entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Run one protocol, write its CSV/PNG under `out`, return its figures dict."""
+    os.makedirs(out, exist_ok=True)
+    return PROTOCOLS[name](entries, cfg, st, out, writer)
+
+
+__all__ = ["EXPERIMENTS", "PROTOCOLS", "PolicyEntry", "Settings", "experiment_names", "resolve_policies",
+           "rollout", "run_experiment"]

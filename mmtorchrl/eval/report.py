@@ -1,0 +1,69 @@
+"""Run the selected experiments for a config and write results.json per experiment."""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from .protocols import Settings, experiment_names, resolve_policies, run_experiment
+
+
+def _clean(x):
+    """JSON-safe: NaN/inf -> None, tensors -> lists."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if hasattr(x, "tolist"):
+        return _clean(x.tolist())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _headline_scalars(writer, name, figs):
+    for fig, per_policy in figs.items():
+        for label, s in per_policy.items():
+            items = s if isinstance(s, list) else [s]
+            for k, item in enumerate(items):
+                if isinstance(item, dict) and item.get("mean") is not None:
+                    writer.add_scalar(f"eval/{name}/{fig}/{label}", item["mean"], k)
+
+
+def evaluate(cfg: DictConfig, out_dir: str) -> dict:
+    """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
+    names = experiment_names(OmegaConf.to_container(cfg.experiment) if OmegaConf.is_config(cfg.experiment)
+                             else cfg.experiment)
+    policies = OmegaConf.to_container(cfg.policies) if OmegaConf.is_config(cfg.policies) else cfg.policies
+    bp = cfg.get("baseline")
+    bparams = OmegaConf.to_container(bp) if OmegaConf.is_config(bp) else dict(bp or {})
+    entries = resolve_policies(policies, cfg.device, baseline_params=bparams)
+    st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
+                  backend=str(cfg.get("backend", "auto")))
+    writer = None
+    if cfg.get("tensorboard", True):
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(os.path.join(out_dir, "tensorboard"))
+    written = {}
+    try:
+        for name in names:
+            exp_dir = os.path.join(out_dir, name)
+            figs = run_experiment(name, entries, cfg.evaluate[name], st, exp_dir, writer)
+            doc = dict(experiment=name, seed=st.seed, device=st.device, torch=torch.__version__,
+                       policies=[dict(label=e.label, spec=e.spec, meta=e.meta) for e in entries],
+                       protocol=OmegaConf.to_container(cfg.evaluate[name], resolve=True), figures=figs)
+            path = os.path.join(exp_dir, "results.json")
+            with open(path, "w") as f:
+                json.dump(_clean(doc), f, indent=1)
+            written[name] = path
+            if writer is not None:
+                _headline_scalars(writer, name, figs)
+                writer.flush()
+    finally:
+        if writer is not None:
+            writer.close()
+    return written
