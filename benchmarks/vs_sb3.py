@@ -102,6 +102,7 @@ class Side:
         self.evals = []  # dicts: frames, wall_s, success_rate, ...
         self.error = None
         self.updates = lambda: 0
+        self.update_seconds = lambda: 0.0
         self.log = log
         self._t0 = None
 
@@ -200,6 +201,20 @@ def make_curriculum(cfg, env):
                               min_distance=2 * env.task.threshold)
 
 
+def _timed(fn):
+    """(wrapper of fn that accumulates its run time, getter of the total seconds)."""
+    total = [0.0]
+
+    def wrapper(*a, **kw):
+        t0 = time.perf_counter()
+        try:
+            return fn(*a, **kw)
+        finally:
+            total[0] += time.perf_counter() - t0
+
+    return wrapper, lambda: total[0]
+
+
 # ==== mmtorchrl ===================================================================================
 
 class _EvalHook:
@@ -218,6 +233,7 @@ def mmtorchrl_learner(cfg, side: Side, run_dir: str):
     trainer = Trainer(cfg, run_dir=run_dir)
     trainer.eval_set = _EvalHook(side, trainer)
     side.updates = lambda: trainer.updates
+    trainer.update, side.update_seconds = _timed(trainer.update)
     return trainer.run
 
 
@@ -334,6 +350,7 @@ def sb3_learner(cfg, side: Side, seed: int):
             return True
 
     side.updates = lambda: int(model._n_updates)
+    model.train, side.update_seconds = _timed(model.train)  # SB3's gradient steps
     return lambda: model.learn(total_timesteps=int(col.total_frames), callback=Hook())
 
 
@@ -362,6 +379,10 @@ def report(results: dict, log=print):
     fps = [r["frames"] / r["wall_s"] if r["wall_s"] else None for r in (m, s)]
     rows.append(("frames per s (incl. updates)", *fps))
     rows.append(("gradient updates", m["updates"], s["updates"]))
+    rows.append(("  time in updates (s)", m["update_s"], s["update_s"]))
+    ms = [1e3 * r["update_s"] / r["updates"] if r["updates"] else None for r in (m, s)]
+    rows.append(("  ms per update", *ms))
+    rows.append(("  everything else (s)", m["wall_s"] - m["update_s"], s["wall_s"] - s["update_s"]))
     log("")
     log(f"{'':32s} {'mmtorchrl':>14s} {'SB3':>14s} {'SB3 / mmtorchrl':>16s}")
     for name, x, y in rows:
@@ -406,7 +427,8 @@ def main(argv=None) -> dict:
             t.start()
         for t in threads:
             t.join()
-    results = {k: {**sides[k].summary(), "updates": sides[k].updates()} for k in ("mmtorchrl", "sb3")}
+    results = {k: {**sides[k].summary(), "updates": sides[k].updates(), "update_s": sides[k].update_seconds()}
+               for k in ("mmtorchrl", "sb3")}
     results["config"] = dict(args=vars(args), machine=f"{os.cpu_count()} CPUs, torch {torch.__version__}")
     report(results, log)
     if args.json:
