@@ -45,7 +45,7 @@ class BaselineParams:
     aim_slope: float = 0.6  # ... plus this fraction of the distance to go
     lookahead: int = 4  # planner: waypoint this many pixels down the shortest path
     wall_penalty: float = 1.0  # planner: edge cost x (1 + p * max(0, 3.5 - clearance))
-    d_hold: float = 3.0  # timed full_control / translator: wait at this distance from the target
+    d_hold: float = 3.5  # timed full_control / translator: wait at this distance from the target
     loiter_margin: float = 2.0  # timed rotor: keep >= 1 + R + margin from the target while waiting
 
 
@@ -97,13 +97,17 @@ def cone_translator(local, params: BaselineParams, step: float, d_stop=0.0, to_g
     return v[:, None]
 
 
+_FIELD_CACHE: dict = {}
+
+
 class GeodesicPlanner:
     """Geodesic distance fields to goals over a map's free pixel grid, and waypoints on them.
 
     Nodes are pixel centres (i, j) with clearance >= 2a (a motor fits); edges join 8-neighbours
     (diagonals only where both side pixels are free, so no corner is cut); an edge costs its
     length times the mean of (1 + wall_penalty * max(0, 3.5 - clearance)) at its ends. Fields
-    are computed on the device by vectorised Bellman-Ford relaxation and cached per goal. A
+    are computed on the device by vectorised Bellman-Ford relaxation and cached per (map, goal)
+    across planners (every policy evaluated on one map shares them). A
     periodic map is unrolled along y over the span the motors and goals need.
     """
 
@@ -112,7 +116,8 @@ class GeodesicPlanner:
     def __init__(self, omap, params: BaselineParams):
         self.omap = omap
         self.params = params
-        self._cache: dict = {}
+        g = omap.grid
+        self._map_key = (hash(g.cpu().numpy().tobytes()), tuple(g.shape), omap.periodic, str(g.device))
         self._spans: dict = {}
 
     def _grid(self, y_lo: int, y_hi: int):
@@ -139,9 +144,9 @@ class GeodesicPlanner:
         return span
 
     def field(self, goal: tuple, y_lo: int, y_hi: int):
-        key = (goal, y_lo, y_hi)
-        if key in self._cache:
-            return self._cache[key]
+        key = (self._map_key, goal, y_lo, y_hi, self.params.wall_penalty, self.params.lookahead)
+        if key in _FIELD_CACHE:
+            return _FIELD_CACHE[key]
         pts, clear = self._grid(y_lo, y_hi)
         free = clear >= CONTACT
         H, L = free.shape
@@ -168,13 +173,18 @@ class GeodesicPlanner:
                 ok = ok & shift(free, di, 0, False) & shift(free, 0, dj, False)
             w = math.hypot(di, dj) * 0.5 * (cost + shift(cost, di, dj, 1.0))
             edges.append((di, dj, torch.where(ok, w, inf)))
+        # Bellman-Ford relaxation on a padded buffer (views, no per-iteration allocation)
+        P = torch.full((H + 2, L + 2), float("inf"), device=D.device)
+        P[1:-1, 1:-1] = D
+        new, tmp = D.clone(), torch.empty_like(D)
         for it in range(4 * (H + L) + 100):
-            new = D
             for di, dj, w in edges:
-                new = torch.minimum(new, shift(D, di, dj, float("inf")) + w)
-            if it % 16 == 15 and torch.equal(new, D):
+                torch.add(P[1 + di:1 + di + H, 1 + dj:1 + dj + L], w, out=tmp)
+                torch.minimum(new, tmp, out=new)
+            if it % 32 == 31 and torch.equal(new, P[1:-1, 1:-1]):
                 break
-            D = new
+            P[1:-1, 1:-1] = new
+        D = new
         # successor of every node: its best neighbour (itself at the goal); then `lookahead` hops
         flat = torch.arange(H * L, device=D.device).reshape(H, L)
         best, succ = torch.full_like(D, float("inf")), flat.clone()
@@ -189,7 +199,9 @@ class GeodesicPlanner:
             ahead = succ[ahead]
         out = dict(D=D.reshape(-1), ahead=ahead, pts=pts.reshape(-1, 2), H=H, L=L, y_lo=y_lo,
                    goal=g)
-        self._cache[key] = out
+        if len(_FIELD_CACHE) > 64:
+            _FIELD_CACHE.clear()
+        _FIELD_CACHE[key] = out
         return out
 
     def waypoints(self, xy: torch.Tensor, goal: torch.Tensor):
@@ -258,15 +270,18 @@ class BaselinePolicy(torch.nn.Module):
         local = to_motor_frame(pose, aim)
         step = self.v_max * self.t_c
         p = self.params
-        if self.timed:
+        if self.timed and self.motor != "rotor":
+            # wait at the hold point: d_hold from the target, on the motor's side of it (so a
+            # motor pushed inside by noise backs out); go in when arrival can no longer be early
             t = td.get("time").reshape(-1)
-            waiting = t < self.task.T_c - self.t_c - 1e-6  # arrival after this step would be early
+            waiting = t < self.task.T_c - self.t_c - 1e-6
+            d = local.norm(dim=-1, keepdim=True)
+            hold = local - local / d.clamp(min=1e-6) * p.d_hold
+            local = torch.where(waiting[:, None], hold, local)
         if self.motor == "full_control":
-            d_stop = torch.where(waiting, p.d_hold, 0.0) if self.timed else 0.0
-            action = steer_full_control(local, p, self.w_max * self.t_c, step, d_stop)
+            action = steer_full_control(local, p, self.w_max * self.t_c, step)
         elif self.motor == "translator":
-            d_stop = torch.where(waiting, p.d_hold, 0.0) if self.timed else 0.0
-            action = cone_translator(local, p, step, d_stop, to_go)
+            action = cone_translator(local, p, step, 0.0, to_go)
         else:
             if self.timed:
                 local = self._rotor_loiter(local, td.get("time").reshape(-1))

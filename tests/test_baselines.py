@@ -1,0 +1,133 @@
+"""Classical baselines: the policy interface, vectorisation, sanity floors of SPEC's evaluation."""
+import math
+
+import pytest
+import torch
+
+from mmtorchrl import ConfigError
+from mmtorchrl.envs import MotorEnv
+from mmtorchrl.eval.baselines import GeodesicPlanner, BaselineParams, make_baseline, parse_baseline, ray_travel
+from mmtorchrl.eval.protocols import rollout, start_state
+
+
+def _env(motor, n, R=None, world="free_space", task="navigation", seed=0, periodic=False):
+    return MotorEnv(motor=motor, R=R, world=world, task=task, num_envs=n, max_steps=None, seed=seed,
+                    periodic=periodic)
+
+
+def _transport(motor, R=None, n=32, duration=10.0, seed=0):
+    env = _env(motor, n, R, seed=seed)
+    td = start_state(env, torch.zeros(3), torch.tensor([1000.0, 0.0]))
+    steps = int(round(duration / 0.1))
+    r = rollout(env, make_baseline(env), td, steps, record_every=steps, progress=False)
+    return (r["poses"][-1, :, 0] / (duration * env.params.v_max)).mean().item()
+
+
+@pytest.mark.parametrize("motor,R", [("full_control", 1.0), ("rotor", 3.0), ("translator", None)])
+def test_policy_interface_bounds_and_meta(motor, R):
+    env = _env(motor, 16, R, world="square_channel")
+    td = env.reset()
+    pol = make_baseline(env)
+    out = pol(td)
+    a = out["action"]
+    assert out is td and a.shape == (16, env.action_dim) and a.dtype == torch.float32
+    assert a.device == env.device
+    assert env.action_spec.is_in(a)
+    for k in ("motor", "R", "world", "task", "W", "lam"):
+        assert k in pol.meta
+    assert pol.meta["motor"] == motor and pol.meta["baseline"].startswith("planner+")
+
+
+def test_actions_do_not_depend_on_other_motors():
+    """Vectorised over the batch, but each motor's action is its own (no batch coupling)."""
+    env = _env("full_control", 8, world="cross_channel")
+    td = env.reset()
+    pol = make_baseline(env)
+    full = pol(td.clone())["action"]
+    env1 = _env("full_control", 1, world="cross_channel")
+    for i in (0, 5):
+        one = pol(td[i:i + 1].clone())["action"]
+        assert torch.allclose(one, full[i:i + 1], atol=1e-6)
+    assert env1.action_dim == 2
+
+
+def test_ray_travel_stops_on_the_hold_circle():
+    local = torch.tensor([[5.0, 0.0], [5.0, 4.0], [-1.0, 0.0]])
+    t = ray_travel(local, 3.0)
+    assert torch.allclose(t, torch.tensor([2.0, 5.0, 0.0]))  # [1]: misses the circle -> closest approach
+    assert torch.allclose(ray_travel(torch.tensor([[5.0, 2.0]]), 3.0), torch.tensor([5.0 - math.sqrt(5.0)]))
+
+
+def test_full_control_free_transport_beats_085():
+    assert _transport("full_control", 1.0) > 0.85
+
+
+def test_rotor_free_transport():
+    assert _transport("rotor", 3.0) > 0.8
+
+
+def test_translator_transport_near_the_orientation_limit():
+    # uniform orientation caps it at v_max / pi = 0.318; the paper's learned translator reached 0.23
+    v = _transport("translator", None, n=64, duration=20.0)
+    assert 0.2 < v < 1 / math.pi + 0.03
+
+
+@pytest.mark.parametrize("motor,R,world,limit", [("full_control", 1.0, "square_channel", 30.0),
+                                                 ("rotor", 1.0, "cross_channel", 30.0)])
+def test_channel_planner_reaches_the_end_of_the_channel(motor, R, world, limit):
+    goal = (14.0, 105.0) if world == "square_channel" else (14.0, 115.0)
+    env = _env(motor, 6, R, world=world)
+    td = start_state(env, torch.tensor([14.0, 5.0, 0.0]), torch.tensor(goal))
+    r = rollout(env, make_baseline(env), td, int(limit / 0.1), record_every=None, stop_on_arrival=True,
+                progress=False)
+    assert not torch.isnan(r["first_arrival"]).any()
+    # a straight-line steer-to-target without the planner does not get through in that time
+    env2 = _env(motor, 6, R, world=world)
+    td = start_state(env2, torch.tensor([14.0, 5.0, 0.0]), torch.tensor(goal))
+    r2 = rollout(env2, make_baseline(env2, "steer"), td, 100, record_every=None, progress=False)
+    assert torch.isnan(r2["first_arrival"]).all()
+
+
+def test_geodesic_field_goes_around_obstacles():
+    env = _env("full_control", 1, world="square_channel")
+    pl = GeodesicPlanner(env.prepared_map, BaselineParams())
+    goal = torch.tensor([[14.0, 105.0]])
+    xy = torch.tensor([[14.0, 5.0]])
+    wp, to_go = pl.waypoints(xy, goal)
+    assert to_go.item() > 100.0 + 10.0  # the zig-zag is longer than the straight line
+    assert env.prepared_map.clearance_at(wp).item() >= 2.0  # waypoints lie where a motor fits
+    near, _ = pl.waypoints(torch.tensor([[14.0, 103.0]]), goal)
+    assert torch.equal(near, goal)  # close to the goal the planner aims at the goal itself
+
+
+def test_timed_full_control_arrives_at_or_after_Tc():
+    env = _env("full_control", 64, task="timed_arrival", seed=1)
+    td = start_state(env, torch.zeros(3), torch.tensor([20.0, 20.0]))
+    r = rollout(env, make_baseline(env), td, 100, record_every=None, stop_on_arrival=True, progress=False)
+    fa = r["first_arrival"]
+    assert not torch.isnan(fa).any()
+    assert (fa < 5.0 - 1e-6).float().mean() < 0.05
+    assert fa.median() < 6.0
+
+
+def test_timed_rotor_waits():
+    env = _env("rotor", 32, R=1.0, task="timed_arrival", seed=2)
+    td = start_state(env, torch.zeros(3), torch.tensor([20.0, 20.0]))
+    r = rollout(env, make_baseline(env), td, 150, record_every=None, stop_on_arrival=True, progress=False)
+    fa = r["first_arrival"]
+    assert (fa[~torch.isnan(fa)] >= 5.0 - 1e-6).float().mean() > 0.9
+
+
+def test_parse_baseline_names():
+    assert parse_baseline("baseline") == ("auto", None, None)
+    assert parse_baseline("baseline:cone@translator") == ("cone", "translator", None)
+    assert parse_baseline("baseline@rotor_R5") == ("auto", "rotor", 5.0)
+    for bad in ("baseline:fly", "baseline@boat", "baselin"):
+        with pytest.raises(ConfigError) as e:
+            parse_baseline(bad)
+        assert "\n" not in str(e.value)
+    env = _env("rotor", 2)
+    with pytest.raises(ConfigError):
+        make_baseline(env, "planner")  # free space has no map
+    with pytest.raises(ConfigError):
+        make_baseline(env, turn_gian=1.0)

@@ -1,0 +1,142 @@
+"""evaluate.py: every protocol on a tiny budget writes valid JSON/CSV/PNG (+ GIF, TensorBoard);
+JSON is reproducible under a seed; learned policies go through the same protocols."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from PIL import Image
+
+from mmtorchrl import ConfigError
+from mmtorchrl.eval.protocols import EXPERIMENTS, resolve_policies
+from mmtorchrl.eval.report import evaluate
+from mmtorchrl.eval.stats import proportion, summary
+
+ROOT = Path(__file__).resolve().parents[1]
+POLICIES = "[baseline@full_control,baseline@translator]"
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        return compose(config_name="evaluate", overrides=["evaluate=tiny", "progress=false", *overrides])
+
+
+def _figures_ok(figs):
+    assert figs, "no figures"
+    for name, per_policy in figs.items():
+        assert per_policy, name
+        for label, s in per_policy.items():
+            for item in (s if isinstance(s, list) else [s]):
+                assert {"n", "mean", "std", "ci95"} <= set(item), (name, label)
+                assert item["n"] + item.get("missing", 0) > 0
+
+
+def _png_ok(path):
+    with Image.open(path) as im:
+        im.verify()
+    assert os.path.getsize(path) < 400_000
+
+
+@pytest.fixture(scope="module")
+def all_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval_all")
+    written = evaluate(_cfg("experiment=all", f"policies={POLICIES}"), str(out))
+    return out, written
+
+
+def test_every_protocol_writes_json_csv_png(all_run):
+    out, written = all_run
+    assert set(written) == set(EXPERIMENTS)
+    for name in EXPERIMENTS:
+        d = out / name
+        doc = json.loads((d / "results.json").read_text())
+        assert doc["experiment"] == name and len(doc["policies"]) == 2
+        _figures_ok(doc["figures"])
+        pngs = sorted(d.glob("*.png"))
+        assert pngs, name
+        for p in pngs:
+            _png_ok(p)
+        assert sorted(d.glob("*.csv")), name
+    gif = out / "local" / "fig3_local_trajectories.gif"
+    with Image.open(gif) as im:
+        assert im.n_frames > 1
+    assert list((out / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_protocol_figures_have_the_paper_quantities(all_run):
+    out, _ = all_run
+    figs = {n: json.loads((out / n / "results.json").read_text())["figures"] for n in EXPERIMENTS}
+    assert {"fig4b_transport"} <= set(figs["free_space"])
+    assert set(figs["channels"]) >= {"fig5e_transport_square_channel", "fig5f_first_passage_cross_channel"}
+    sig = figs["localization"]["fig4c_sigma_vs_lambda"]["full-control (baseline)"]
+    assert [s["lam"] for s in sig] == [0.0, 0.434]
+    assert sig[0]["mean"] < sig[1]["mean"]  # more disturbance, larger localization error
+    timed = figs["timed_arrival"]["fig6d_arrival_time"]
+    assert {"full-control (baseline) unconstrained", "full-control (baseline) constrained"} <= set(timed)
+    assert timed["full-control (baseline) constrained"]["early"]["mean"] < 0.5
+    assert timed["full-control (baseline) unconstrained"]["mean"] < 3.0
+    maps = figs["policy_maps"]
+    assert "full-control (baseline)" in maps["fig2_policy_map_w"] and "translator (baseline)" in maps[
+        "fig2_policy_map_v"]
+
+
+def test_baseline_json_reproducible_under_seed(tmp_path):
+    def run(seed, sub):
+        cfg = _cfg("experiment=[free_space,timed_arrival]", "policies=[baseline@rotor_R3]", f"seed={seed}",
+                   "tensorboard=false")
+        w = evaluate(cfg, str(tmp_path / sub))
+        return [json.loads(Path(w[k]).read_text())["figures"] for k in ("free_space", "timed_arrival")]
+
+    a, b, c = run(3, "a"), run(3, "b"), run(4, "c")
+    assert a == b
+    assert a != c
+
+
+def test_cli_runs_one_experiment(tmp_path):
+    out = tmp_path / "cli"
+    cmd = [sys.executable, str(ROOT / "evaluate.py"), "experiment=policy_maps", "evaluate=tiny",
+           "policies=[baseline@rotor_R3,baseline:steer@full_control]", "progress=false", "tensorboard=false",
+           f"hydra.run.dir={out}"]
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    doc = json.loads((out / "policy_maps" / "results.json").read_text())
+    assert [p["spec"] for p in doc["policies"]] == ["baseline@rotor_R3", "baseline:steer@full_control"]
+    _png_ok(out / "policy_maps" / "fig2_policy_maps.png")
+
+
+def test_learned_policy_goes_through_the_same_protocols(tmp_path):
+    from mmtorchrl.agents.checkpoint import save_checkpoint
+    from mmtorchrl.agents.networks import Actor, NetConfig
+
+    net = NetConfig(motor="rotor", encoder="mlp", mlp_hidden=[8])
+    torch.manual_seed(0)
+    actor = Actor(net)
+    meta = dict(motor="rotor", R=3.0, world="free_space", task="navigation", W=30, lam=None)
+    ck = tmp_path / "rotor.pt"
+    save_checkpoint(ck, dict(net=net.to_dict(), actor=actor.state_dict(), meta=meta))
+    cfg = _cfg("experiment=[policy_maps,free_space]", f"policies=[{ck},baseline@rotor_R3]", "tensorboard=false")
+    w = evaluate(cfg, str(tmp_path / "out"))
+    doc = json.loads(Path(w["free_space"]).read_text())
+    labels = set(doc["figures"]["fig4b_transport"])
+    assert labels == {"rotor R=3 (rotor)", "rotor R=3 (baseline)"}
+
+
+def test_bad_inputs_are_one_line_config_errors(tmp_path):
+    for bad in (["experiment=fig9"], ["policies=[no/such/file.pt]"], ["policies=[baseline@boat]"]):
+        with pytest.raises(ConfigError) as e:
+            evaluate(_cfg(*bad, "tensorboard=false"), str(tmp_path))
+        assert "\n" not in str(e.value)
+    with pytest.raises(ConfigError):
+        resolve_policies([])
+
+
+def test_summary_statistics():
+    s = summary(torch.tensor([1.0, 2.0, 3.0, float("nan")]))
+    assert s["n"] == 3 and s["missing"] == 1 and s["mean"] == pytest.approx(2.0) and s["std"] == pytest.approx(1.0)
+    assert s["ci95"][0] == pytest.approx(2.0 - 4.303 / 3 ** 0.5, rel=1e-3)
+    p = proportion(0, 100)
+    assert p["mean"] == 0 and p["ci95"][0] == pytest.approx(0.0, abs=1e-12) and 0 < p["ci95"][1] < 0.05
