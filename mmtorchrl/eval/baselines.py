@@ -43,8 +43,8 @@ class BaselineParams:
     far_distance: float = 20.0  # translator: beyond this distance to go, any forward move helps
     aim_radius: float = 0.5  # translator, nearer: propel only if the heading passes this close ...
     aim_slope: float = 0.6  # ... plus this fraction of the distance to go
-    lookahead: int = 4  # planner: waypoint this many pixels down the shortest path
-    wall_penalty: float = 1.0  # planner: edge cost x (1 + p * max(0, 3.5 - clearance))
+    lookahead: int = 5  # planner: waypoint this many pixels down the shortest path
+    wall_penalty: float = 0.0  # planner: edge cost x (1 + p * max(0, 3.5 - clearance))
     d_hold: float = 3.5  # timed full_control / translator: wait at this distance from the target
     loiter_margin: float = 2.0  # timed rotor: keep >= 1 + R + margin from the target while waiting
 

@@ -280,7 +280,8 @@ def first_passage(hists, worlds, path, writer=None, bins: int = 40):
         ax.set_xlabel("first passage time / tau")
         ax.set_ylabel("probability density")
         ax.set_title(label, fontsize=8)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.tight_layout()
     return save(fig, path, writer, "fig5f_first_passage")
 
@@ -302,7 +303,8 @@ def arrival_histograms(hists, T_c, path, writer=None, bins: int = 40):
         ax.set_xlabel("arrival time / tau")
         ax.set_ylabel("probability density")
         ax.set_title(label, fontsize=8)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.tight_layout()
     return save(fig, path, writer, "fig6d_arrival_histograms")
 
