@@ -22,15 +22,15 @@ env:
 
 # Training loop (train.py -> mmtorchrl.agents.trainer): curriculum, evaluation, logging, checkpoints.
 train:
-  threads: null           # torch.set_num_threads; null = torch's default
+  threads: 1              # torch.set_num_threads (1 is fastest for the mlp and on a shared machine; null = all cores)
   curriculum:             # SPEC Eq. 8 (sign corrected): D(k) = S_m (T_e + (T_s - T_e) exp(-k / T_d)), k in episodes
     enabled: true         # false: targets at up to S_m T_e from the start
     T_s: 0.1              # initial threshold (Table 1)
     T_e: 1.0              # final threshold (Table 1)
-    T_d: 1000             # decay in finished episodes (paper: 5000, translator 20000; null = the paper's value)
+    T_d: null             # decay in finished episodes; null = 1000 (translator 4000); the paper: 5000 (translator 20000)
   eval:                   # deterministic policy on a fixed, seeded set of start/target pairs
-    every_frames: 50000   # evaluate every this many frames (0 = never); also at the end
-    num_episodes: 100     # size of the evaluation set
+    every_frames: 50000   # evaluate every this many frames (0 = only at the end); always at the end
+    num_episodes: 100     # size of the evaluation set (0 = no evaluation)
     seed: 12345           # seed of the evaluation set and of its Brownian noise
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
   logger:

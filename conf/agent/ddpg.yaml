@@ -8,9 +8,9 @@ merge_units: 64        # cnn encoder: merged conv + target features -> FC of thi
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
 gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
-lr_actor: 2.5e-4       # Adam learning rate of the actor (Table 1)
-lr_critic: 2.5e-4      # Adam learning rate of the critic (Table 1)
-batch_size: 64         # minibatch size B (Table 1)
+lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)
+lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
+batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)
   theta: 0.15          # mean reversion speed (Table 1)

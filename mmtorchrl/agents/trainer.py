@@ -34,7 +34,8 @@ from .factories import (
     replay_keys,
 )
 
-CURRICULUM_T_D = {"full_control": 5000.0, "rotor": 5000.0, "translator": 20000.0}  # SPEC, in episodes
+# default curriculum decay in episodes: the paper's 5000 / 20000 (translator) scaled down 5x for CPU budgets
+CURRICULUM_T_D = {"full_control": 1000.0, "rotor": 1000.0, "translator": 4000.0}
 
 
 def seed_everything(seed: int):
@@ -90,7 +91,7 @@ class Trainer:
         e = t.eval
         eval_dist = float(e.max_distance) if e.max_distance else self.env.world_size * float(c.T_e)
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
-                                     seed=int(e.seed)) if e.every_frames else None
+                                     seed=int(e.seed)) if int(e.num_episodes) > 0 else None
         if cfg.get("resume"):
             self.load(cfg.resume)
         self.curriculum.advance(0, self.env)
@@ -131,7 +132,9 @@ class Trainer:
 
     # ---- one gradient step ----------------------------------------------------------------------
     def update(self) -> dict:
+        t0 = time.perf_counter()
         batch = self.replay.sample()
+        t_sample = time.perf_counter() - t0
         self.loss.train()
         out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
@@ -150,7 +153,7 @@ class Trainer:
             self.replay.update_tensordict_priority(batch)
         self.updates += 1
         return {"actor_loss": out["loss_actor"].item(), "critic_loss": value_loss.item(),
-                "td_error": batch.get("td_error").mean().item(),
+                "td_error": batch.get("td_error").mean().item(), "t_sample": t_sample,
                 "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
 
     # ---- the loop ------------------------------------------------------------------------------
@@ -203,6 +206,9 @@ class Trainer:
                         rec[f"episode_{k}"] = ep[k]
                 for k in logs[0] if logs else ():
                     rec[k] = float(np.mean([d[k] for d in logs]))
+                if logs:
+                    rec["time/sample"] = rec.pop("t_sample") * len(logs)
+                    rec["time/update"] = t_update - rec["time/sample"]
                 if self.frames >= next_eval or self.frames >= total:
                     if self.eval_set is not None:
                         ev = self.eval_set.run(self.actor)
