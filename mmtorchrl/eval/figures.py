@@ -263,48 +263,38 @@ def _hist(ax, x, bins, lo, hi, color, label):
         ax.hist(x, bins=bins, range=(lo, hi), density=True, histtype="step", lw=1.3, color=color, label=label)
 
 
-def first_passage(hists, worlds, path, writer=None, bins: int = 40):
-    """Fig. 5f: first-passage time distributions, square vs cross, one panel per policy (log y)."""
+def _histogram_panels(hists, colours, path, writer, tag, xlabel, bins, vline=None, log=False):
+    """One panel per policy (hists: (policy, variant, times)), one step histogram per variant."""
     plt = _plt()
     labels = list(dict.fromkeys(h[0] for h in hists))
     fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.0), squeeze=False)
-    cols = dict(zip(worlds, colors(len(worlds))))
     for ax, label in zip(axes[0], labels):
         mine = [h for h in hists if h[0] == label]
         vals = np.concatenate([_np(h[2]) for h in mine])
         vals = vals[np.isfinite(vals)]
-        hi = float(vals.max()) if vals.size else 1.0
-        for _, world, fa in mine:
-            _hist(ax, fa, bins, 0.0, hi, cols[world], world.replace("_", " "))
-        ax.set_yscale("log")
-        ax.set_xlabel("first passage time / tau")
+        hi = max(float(vals.max()) if vals.size else 1.0, vline or 0.0) * 1.05
+        for _, variant, times in mine:
+            _hist(ax, times, bins, 0.0, hi, colours.get(variant, "k"), variant.replace("_", " "))
+        if vline is not None:
+            ax.axvline(vline, color="grey", ls="--", lw=0.8)
+        if log:
+            ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("probability density")
         ax.set_title(label, fontsize=8)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     fig.tight_layout()
-    return save(fig, path, writer, "fig5f_first_passage")
+    return save(fig, path, writer, tag)
+
+
+def first_passage(hists, worlds, path, writer=None, bins: int = 40):
+    """Fig. 5f: first-passage time distributions, square vs cross, one panel per policy (log y)."""
+    return _histogram_panels(hists, dict(zip(worlds, colors(len(worlds)))), path, writer, "fig5f_first_passage",
+                             "first passage time / tau", bins, log=True)
 
 
 def arrival_histograms(hists, T_c, path, writer=None, bins: int = 40):
     """Fig. 6d: arrival-time histograms with and without the arrival-time constraint."""
-    plt = _plt()
-    labels = list(dict.fromkeys(h[0] for h in hists))
-    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.0), squeeze=False)
-    cols = {"unconstrained": "tab:blue", "constrained": "tab:red"}
-    for ax, label in zip(axes[0], labels):
-        mine = [h for h in hists if h[0] == label]
-        vals = np.concatenate([_np(h[2]) for h in mine])
-        vals = vals[np.isfinite(vals)]
-        hi = max(float(vals.max()) if vals.size else 0.0, T_c) * 1.05
-        for _, name, fa in mine:
-            _hist(ax, fa, bins, 0.0, hi, cols.get(name, "k"), name)
-        ax.axvline(T_c, color="grey", ls="--", lw=0.8)
-        ax.set_xlabel("arrival time / tau")
-        ax.set_ylabel("probability density")
-        ax.set_title(label, fontsize=8)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    return save(fig, path, writer, "fig6d_arrival_histograms")
-
+    return _histogram_panels(hists, {"unconstrained": "tab:blue", "constrained": "tab:red"}, path, writer,
+                             "fig6d_arrival_histograms", "arrival time / tau", bins, vline=T_c)
