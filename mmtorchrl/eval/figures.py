@@ -182,24 +182,32 @@ def transport(curves, path, writer=None, v_max: float = 20.0, title: str = "", t
         return save(fig, path, writer, tag)
 
 
-def trajectory_panels(trajs, obstacle_map, path, writer=None, tag="trajectories", targets=None):
-    """One panel per policy with a few trajectories ((T, k, 3) array or list of (T_i, 3))."""
+def trajectory_panels(trajs, obstacle_map, path, writer=None, tag="trajectories", targets=None,
+                      single=False):
+    """A few trajectories per policy ((T, k, 3) array or list of (T_i, 3)): one panel per policy,
+    or with `single` all policies in one panel, one colour each (Fig. 4a)."""
     plt = _plt()
-    n = max(1, len(trajs))
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
-    for ax, (label, tr) in zip(axes[0], trajs):
+    n = 1 if single else max(1, len(trajs))
+    fig, axes = plt.subplots(1, n, figsize=(7.0, 3.4) if single else (3.2 * n, 3.2), squeeze=False)
+    pal = colors(len(trajs))
+    for k_pol, (label, tr) in enumerate(trajs):
+        ax = axes[0, 0 if single else k_pol]
         items = [tr[:, k] for k in range(tr.shape[1])] if hasattr(tr, "shape") else list(tr)
         for k, p in enumerate(items):
             p = _np(p)
-            ax.plot(p[:, 0], p[:, 1], lw=0.8, color=colors(len(items))[k])
+            col = pal[k_pol] if single else colors(len(items))[k]
+            ax.plot(p[:, 0], p[:, 1], lw=0.8, color=col, label=label if single and k == 0 else None)
             ax.plot(p[0, 0], p[0, 1], "ko", ms=3)
         if targets is not None:
             tg = _np(targets).reshape(-1, 2)
             ax.plot(tg[:, 0], tg[:, 1], "*", color="crimson", ms=10)
-        ax.set_title(label, fontsize=8)
+        if not single:
+            ax.set_title(label, fontsize=8)
+            ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x / a")
         ax.set_ylabel("y / a")
-        ax.set_aspect("equal", adjustable="datalim")
+    if single:
+        axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
     return save(fig, path, writer, tag)
 

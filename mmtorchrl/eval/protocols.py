@@ -279,7 +279,7 @@ def free_space(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     figures.transport(curves, os.path.join(out, "fig4b_transport.png"), writer, v_max=20.0,
                       title="free-space transport towards (1000, 0)", tag="fig4b_transport")
     figures.trajectory_panels(trajs, None, os.path.join(out, "fig4a_trajectories.png"), writer, tag="fig4a",
-                              targets=None)
+                              single=True)
     return res
 
 
