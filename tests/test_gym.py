@@ -38,6 +38,7 @@ def test_registered_ids_make_and_vector_entry_point():
     assert len(ENV_IDS) == 27
     env = gymnasium.make("mmtorchrl/Rotor-SquareChannel-v0")
     assert env.unwrapped.motor_env.motor == "rotor" and env.unwrapped.motor_env.world == "square_channel"
+    assert env.unwrapped.motor_env.params.R == 3.0  # conf/motor/rotor.yaml default
     vec = gymnasium.make_vec("mmtorchrl/FullControl-FreeSpace-v0", num_envs=5, vectorization_mode="vector_entry_point")
     assert isinstance(vec, MotorVectorEnv) and vec.motor_env.num_envs == 5  # one batched env, not 5 copies
     obs, _ = vec.reset(seed=0)

@@ -148,7 +148,7 @@ class _MotorCore:
             self._last_success = self._last_success & ~m
 
     def step(self, action):
-        """Advance every motor one control step; returns (reward, terminated, truncated) numpy (n,)."""
+        """Advance every motor one control step; returns (reward, terminated, truncated), each (n, 1)."""
         env = self.env
         a = torch.as_tensor(np.asarray(action, np.float32), device=env.device).reshape(self.n, env.action_dim)
         if not torch.isfinite(a).all():
@@ -347,6 +347,7 @@ def make_vector_env(cfg, num_envs: int | None = None, obs_mode: str = "heading",
 
 # ---- registration ---------------------------------------------------------------------------
 _MOTORS = {"FullControl": "full_control", "Rotor": "rotor", "Translator": "translator"}
+_DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}  # as conf/motor/*.yaml
 _WORLDS = {"FreeSpace": "free_space", "SquareChannel": "square_channel", "CrossChannel": "cross_channel"}
 _TASKS = {"": "navigation", "-Localization": "localization", "-TimedArrival": "timed_arrival"}
 
@@ -369,7 +370,7 @@ def register_envs() -> list[str]:
                     id=env_id,
                     entry_point="mmtorchrl.envs.gym:MotorGymEnv",
                     vector_entry_point="mmtorchrl.envs.gym:_vector_entry_point",
-                    kwargs=dict(motor=motor, world=world, task=task),
+                    kwargs=dict(motor=motor, R=_DEFAULT_R[motor], world=world, task=task),
                     disable_env_checker=False,
                 )
     return ids
