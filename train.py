@@ -13,9 +13,11 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 
 from mmtorchrl.agents.trainer import train
+from mmtorchrl.cli import one_line_errors
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
+@one_line_errors
 def main(cfg):
     summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir)
     keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")

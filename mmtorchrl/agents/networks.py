@@ -132,9 +132,13 @@ class Actor(nn.Module):
         self.cfg = cfg
         self.body = _Body(cfg, 0, cfg.action_dim)
 
-    def forward(self, target, *rest):
+    def pre_activation(self, target, *rest):
+        """Outputs before tanh / sigmoid (penalised in training so they do not saturate)."""
         sensor, time = _split_rest(self.cfg, rest)
-        out = self.body.features(target, sensor, time)
+        return self.body.features(target, sensor, time)
+
+    def forward(self, target, *rest):
+        out = self.pre_activation(target, *rest)
         if self.cfg.motor == "full_control":
             return torch.cat([torch.tanh(out[..., :1]), torch.sigmoid(out[..., 1:])], -1)
         if self.cfg.motor == "rotor":

@@ -144,7 +144,15 @@ class Trainer:
         actor_step = not td3 or self.updates % int(self.cfg.agent.td3.actor_delay) == 0
         self.opt_critic.zero_grad(set_to_none=True)
         self.opt_actor.zero_grad(set_to_none=True)
-        (value_loss + out["loss_actor"] if actor_step else value_loss).backward()
+        total = value_loss
+        if actor_step:
+            total = total + out["loss_actor"]
+            coef = float(self.cfg.agent.preact_l2)
+            if coef:
+                # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
+                pre = self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys])
+                total = total + coef * pre.pow(2).mean()
+        total.backward()
         self.opt_critic.step()
         if actor_step:
             self.opt_actor.step()
