@@ -18,7 +18,17 @@ policies:
   - baseline@rotor_R3
   - baseline@rotor_R5
   - baseline@translator
-baseline: {}            # overrides of BaselineParams for every baseline, e.g. {cone: 1.2, lookahead: 6}
+baseline:               # BaselineParams for every baseline; null = the tuned default (mmtorchrl/eval/baselines.py)
+  turn_gain: null       # fraction of the heading error turned within one control step (1.0)
+  speed_exponent: null  # full-control: v' <= cos(heading error)^k (0.0: full speed whenever it helps)
+  cone: null            # translator: propel only within +-cone rad of the target (pi/2)
+  far_distance: null    # translator: beyond this distance to go any forward move helps (20 a)
+  aim_radius: null      # translator, nearer: the heading must pass this close to the target ... (0.5 a)
+  aim_slope: null       # ... plus this fraction of the distance to go (0.6)
+  lookahead: null       # planner: waypoint this many pixels down the shortest path (5)
+  wall_penalty: null    # planner: edge cost x (1 + p * max(0, 3.5 - clearance)) (0.0)
+  d_hold: null          # timed full-control/translator: wait this far from the target (3.5 a)
+  loiter_margin: null   # timed rotor: keep >= 1 + R + margin from the target while waiting (2.0 a)
 device: cpu             # cpu | cuda: envs and policies run there
 seed: 0                 # seeds every env (each protocol offsets it); same seed -> same JSON
 backend: auto           # obstacle integrator on CPU: auto | numba | torch

@@ -4,10 +4,12 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import asdict, replace
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from .baselines import BaselineParams
 from .protocols import Settings, experiment_names, resolve_policies, run_experiment
 
 
@@ -40,6 +42,7 @@ def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     policies = OmegaConf.to_container(cfg.policies) if OmegaConf.is_config(cfg.policies) else cfg.policies
     bp = cfg.get("baseline")
     bparams = OmegaConf.to_container(bp) if OmegaConf.is_config(bp) else dict(bp or {})
+    bparams = {k: v for k, v in bparams.items() if v is not None}  # null: the tuned default
     entries = resolve_policies(policies, cfg.device, baseline_params=bparams)
     st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
                   backend=str(cfg.get("backend", "auto")))
@@ -55,6 +58,7 @@ def evaluate(cfg: DictConfig, out_dir: str) -> dict:
             figs = run_experiment(name, entries, cfg.evaluate[name], st, exp_dir, writer)
             doc = dict(experiment=name, seed=st.seed, device=st.device, torch=torch.__version__,
                        policies=[dict(label=e.label, spec=e.spec, meta=e.meta) for e in entries],
+                       baseline_params=asdict(replace(BaselineParams(), **bparams)),
                        protocol=OmegaConf.to_container(cfg.evaluate[name], resolve=True), figures=figs)
             path = os.path.join(exp_dir, "results.json")
             with open(path, "w") as f:
