@@ -117,6 +117,13 @@ def main():
             cl = updates_per_s(enc, bs, True, False, a.seconds) if enc == "cnn" else base
             bf = updates_per_s(enc, bs, enc == "cnn", True, a.seconds) if bf16_ok else float("nan")
             print(f"{enc:8s} {bs:5d} {base:11.1f} {cl:10.1f} {cl / base:6.2f} {bf:8.1f} {bf / base:6.2f}")
+    if a.threads > 1:
+        print(f"\nthreads (mlp, batch 256, eager): {a.threads} threads vs 1")
+        many = updates_per_s("mlp", 256, False, False, a.seconds)
+        torch.set_num_threads(1)
+        one = updates_per_s("mlp", 256, False, False, a.seconds)
+        torch.set_num_threads(a.threads)
+        print(f"{a.threads} threads {many:8.1f}   1 thread {one:8.1f}   ratio {one / many:5.2f}")
     print("\ncollection frames/s (64 envs, OU-noised actor in the loop; cnn in square_channel, mlp in free space)")
     base = collect_frames_per_s("cnn", False, a.seconds)
     cl = collect_frames_per_s("cnn", True, a.seconds)

@@ -9,11 +9,11 @@ from mmtorchrl.agents.trainer import train
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# CI-sized budget, bounded by frames (not by wall clock): 32 envs, 1280 frames and 40 updates of
-# batch 256 per iteration, 30k frames in all (about 900 updates).
-BUDGET = ["collector.total_frames=30720", "collector.frames_per_batch=1280", "collector.updates_per_batch=40",
-          "env.num_envs=32", "agent.batch_size=256", "agent.lr_actor=1e-3", "agent.lr_critic=1e-3",
-          "train.curriculum.T_d=1000", "train.eval.every_frames=0", "train.eval.num_episodes=100",
+# CI-sized budget, bounded by frames (not by wall clock): 64 envs, 1280 frames and 40 updates of
+# batch 256 per iteration (the defaults), 38400 frames in all (about 1150 updates); curriculum
+# T_d = 1000 episodes (the default). Seeds 0, 1, 2 reached >= 98% by 25600 frames when this was set.
+BUDGET = ["collector.total_frames=38400", "collector.frames_per_batch=1280", "collector.updates_per_batch=40",
+          "env.num_envs=64", "train.eval.every_frames=0", "train.eval.num_episodes=100",
           "train.logger.tensorboard=false", "train.logger.progress=false", "train.checkpoint.every_frames=0"]
 
 
