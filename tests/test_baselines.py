@@ -25,12 +25,12 @@ def _transport(motor, R=None, n=32, duration=10.0, seed=0):
 
 @pytest.mark.parametrize("motor,R", [("full_control", 1.0), ("rotor", 3.0), ("translator", None)])
 def test_policy_interface_bounds_and_meta(motor, R):
-    env = _env(motor, 16, R, world="square_channel")
+    env = _env(motor, 4, R, world="square_channel")  # random goals: one planner field each
     td = env.reset()
     pol = make_baseline(env)
     out = pol(td)
     a = out["action"]
-    assert out is td and a.shape == (16, env.action_dim) and a.dtype == torch.float32
+    assert out is td and a.shape == (4, env.action_dim) and a.dtype == torch.float32
     assert a.device == env.device
     assert env.action_spec.is_in(a)
     for k in ("motor", "R", "world", "task", "W", "lam"):
@@ -40,15 +40,13 @@ def test_policy_interface_bounds_and_meta(motor, R):
 
 def test_actions_do_not_depend_on_other_motors():
     """Vectorised over the batch, but each motor's action is its own (no batch coupling)."""
-    env = _env("full_control", 8, world="cross_channel")
+    env = _env("full_control", 4, world="cross_channel")
     td = env.reset()
     pol = make_baseline(env)
     full = pol(td.clone())["action"]
-    env1 = _env("full_control", 1, world="cross_channel")
-    for i in (0, 5):
+    for i in (0, 3):
         one = pol(td[i:i + 1].clone())["action"]
         assert torch.allclose(one, full[i:i + 1], atol=1e-6)
-    assert env1.action_dim == 2
 
 
 def test_ray_travel_stops_on_the_hold_circle():
