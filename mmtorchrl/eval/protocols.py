@@ -73,7 +73,8 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
     meta = dict(getattr(policy, "meta", {}) or {})
     if meta.get("motor") is None:
         raise ConfigError(f"policy {spec!r}: has no meta['motor']; cannot build an env for it")
-    meta.setdefault("R", DEFAULT_R[meta["motor"]])
+    if meta.get("R") is None:
+        meta["R"] = DEFAULT_R[meta["motor"]]
     name = os.path.splitext(os.path.basename(spec.rstrip("/")))[0] or spec
     return PolicyEntry(spec, f"{motor_label(meta['motor'], meta['R'])} ({name})", meta,
                        lambda env, kind_override=None: policy)
@@ -375,8 +376,10 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     T_c = float(cfg.T_c)
     goal = torch.tensor([list(cfg.goal)], dtype=torch.float32)
     for e in entries:
-        if e.is_baseline:
+        if e.is_baseline and e.extra.get("kind") == "auto":
             variants = [("unconstrained", "steer"), ("constrained", "timed")]
+        elif e.is_baseline:  # an explicit kind runs as given
+            variants = [("constrained" if e.extra["kind"] == "timed" else "unconstrained", e.extra["kind"])]
         else:
             variants = [("constrained" if e.meta.get("task") == "timed_arrival" else "unconstrained", None)]
         for name, kind in variants:
