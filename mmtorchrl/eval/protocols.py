@@ -75,7 +75,10 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
         raise ConfigError(f"policy {spec!r}: has no meta['motor']; cannot build an env for it")
     if meta.get("R") is None:
         meta["R"] = DEFAULT_R[meta["motor"]]
-    name = os.path.splitext(os.path.basename(spec.rstrip("/")))[0] or spec
+    parts = os.path.normpath(spec).split(os.sep)
+    name = os.path.splitext(parts[-1])[0] or spec
+    if name in ("last", "best") and len(parts) >= 3:  # <run dir>/checkpoints/last.pt: name it by the run
+        name = f"{parts[-3]}/{name}"
     return PolicyEntry(spec, f"{motor_label(meta['motor'], meta['R'])} ({name})", meta,
                        lambda env, kind_override=None: policy)
 
