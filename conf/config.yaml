@@ -7,6 +7,7 @@ defaults:
   - replay: prioritized_her  # replay/: prioritized replay + hindsight relabelling
   - collector: default   # collector/: frames per batch, updates per batch, training length
   - _self_
+  - experiment: null     # experiment/: the recipes of the shipped policies (python train.py experiment=free_full_control)
 
 env:
   num_envs: 64          # motors simulated together (batch size of MotorEnv)

@@ -129,3 +129,48 @@ def test_load_policy_rejects_other_motor_sensor_size_and_corrupt_files(tmp_path)
         load_policy(tmp_path / "foreign.pt")
     with pytest.raises(ConfigError, match="neither"):
         load_policy("no_such_policy_name")
+
+
+def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monkeypatch):
+    from mmtorchrl import ship
+    from mmtorchrl.agents import checkpoint as ckmod
+
+    src = tmp_path / "run" / "checkpoints" / "last.pt"
+    actor = _write_policy(src)
+    big = torch.load(src, weights_only=False)
+    big["replay"] = torch.zeros(200_000)  # what a training checkpoint carries besides the actor
+    torch.save(big, src)
+    dest = ckmod.export_policy(src, tmp_path / "small.pt", extra={"name": "x"})
+    assert dest.stat().st_size < src.stat().st_size - 700_000  # the 800 kB replay stayed behind
+    small = ckmod.load_checkpoint(dest)
+    assert "replay" not in small and small["name"] == "x" and small["source"].endswith("last.pt")
+    env = MotorEnv("full_control", num_envs=3, world="square_channel")
+    td = env.reset()
+    torch.testing.assert_close(load_policy(dest)(td.clone())["action"], load_policy(src)(td.clone())["action"])
+    monkeypatch.setattr(ship, "PRETRAINED_DIR", tmp_path / "pretrained")
+    monkeypatch.setattr(ckmod, "PRETRAINED_DIR", tmp_path / "pretrained")
+    assert ship.main([str(src), "my_policy"]) == 0
+    assert ckmod.list_pretrained() == ["my_policy"]
+    assert load_policy("my_policy").meta["motor"] == "full_control"
+    assert ship.main([str(src), "bad name!"]) == 2
+    assert ship.main([str(tmp_path / "missing.pt"), "other"]) == 2
+
+
+def test_best_checkpoint_rule_success_then_arrival_time():
+    from mmtorchrl.agents.trainer import Trainer
+
+    t = Trainer.__new__(Trainer)  # only the bookkeeping fields are needed
+    t.best_success, t.best_arrival = -1.0, float("inf")
+
+    def step(success, arrival):
+        better = t.is_better({"success_rate": success, "mean_arrival_time": arrival})
+        if better:
+            t.best_success, t.best_arrival = success, arrival
+        return better
+
+    assert step(0.0, float("nan"))      # first evaluation always counts, even with no arrival
+    assert step(0.9, 4.0)
+    assert not step(0.8, 1.0)           # fewer successes lose, however fast
+    assert step(0.9, 3.5)               # same success, faster
+    assert not step(0.9, 3.6)
+    assert step(1.0, 6.0)

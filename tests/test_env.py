@@ -72,6 +72,19 @@ def test_navigation_episode_ends_on_arrival_and_truncates_at_max_steps():
     assert td["time"][1].item() == pytest.approx(0.7)
 
 
+def test_reset_with_given_state_with_or_without_set_state_flag_but_not_on_partial_reset():
+    env = MotorEnv(motor="full_control", num_envs=2, brownian=False, seed=0)
+    pose = torch.tensor([[1.0, 2.0, 0.5], [-3.0, 4.0, -1.0]])
+    goal = torch.tensor([[5.0, 2.0], [0.0, 0.0]])
+    for kw in ({}, {"set_state": True}):  # the documented call env.reset(TensorDict(pose=..., desired_goal=...))
+        td = env.reset(TensorDict(pose=pose, desired_goal=goal, batch_size=[2]), **kw)
+        assert torch.equal(td["pose"], pose) and torch.equal(td["desired_goal"], goal)
+        assert torch.allclose(td["target"][0], torch.tensor([4.0 * math.cos(0.5), -4.0 * math.sin(0.5)]), atol=1e-5)
+    # a collector's partial reset carries the old pose along with "_reset": only masked envs get new episodes
+    td = env.reset(TensorDict(pose=pose, desired_goal=goal, _reset=torch.tensor([[True], [False]]), batch_size=[2]))
+    assert not torch.equal(td["pose"][0], pose[0])
+
+
 def test_timed_arrival_observes_time_and_penalises_early_arrival():
     env = MotorEnv(motor="full_control", task="timed_arrival", num_envs=1, brownian=False, seed=0)
     td = env.reset(TensorDict(pose=torch.zeros(1, 3), desired_goal=torch.tensor([[2.0, 0.0]]), batch_size=[1]),

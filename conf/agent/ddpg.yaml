@@ -18,7 +18,7 @@ noise:                 # Ornstein-Uhlenbeck exploration noise, one process per e
   dt: 0.1              # OU time step per control step (= t_c in tau); stationary std sigma/sqrt(2 theta) = 0.91
   eps_init: 1.0        # initial noise scale (multiplies the OU sample)
   eps_end: 0.1         # final noise scale
-  anneal_frames: null  # frames over which the scale falls linearly to eps_end; null = collector.total_frames
+  anneal_frames: 50000 # frames over which the scale falls linearly to eps_end; null = collector.total_frames
 td3:                   # only used with loss=td3
   policy_noise: 0.2    # std of the target policy smoothing noise
   noise_clip: 0.5      # clip of the target policy smoothing noise

@@ -125,5 +125,21 @@ def load_policy(path_or_name, device="cpu", env=None) -> Policy:
     return policy
 
 
+def export_policy(src, dest, extra: dict | None = None) -> Path:
+    """Write the policy part of checkpoint `src` (actor weights, network config, meta, the resolved
+    training config, frame/update counters, best evaluation) to `dest`: a small file that
+    load_policy() reads like a checkpoint (this is how mmtorchrl/pretrained/*.pt are made).
+    `extra` adds fields (e.g. the experiment name)."""
+    ck = load_checkpoint(src)
+    keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival")
+    payload = {k: ck[k] for k in keep if k in ck}
+    payload["source"] = str(Path(ck["path"]).resolve())
+    payload.update(extra or {})
+    dest = Path(dest)
+    save_checkpoint(dest, payload)
+    load_policy(dest)  # the exported file must load
+    return dest
+
+
 def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())

@@ -86,6 +86,7 @@ class Trainer:
         self.frames = 0
         self.updates = 0
         self.best_success = -1.0
+        self.best_arrival = float("inf")  # mean arrival time of the best evaluation (breaks success ties)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         e = t.eval
@@ -103,7 +104,7 @@ class Trainer:
             "loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
             "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
             "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
-            "updates": self.updates, "best_success": self.best_success,
+            "updates": self.updates, "best_success": self.best_success, "best_arrival": self.best_arrival,
             "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
         if with_replay:
@@ -125,6 +126,7 @@ class Trainer:
         self.ou.load_state_dict(ck["ou"])
         self.curriculum.load_state_dict(ck["curriculum"])
         self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
+        self.best_arrival = ck.get("best_arrival", float("inf"))
         if "replay" in ck:
             self.replay.load_state_dict(ck["replay"])
         set_rng_state(ck["rng"], self.env)
@@ -224,8 +226,9 @@ class Trainer:
                         if writer is not None:
                             writer.add_figure("eval/policy_map", policy_map_figure(
                                 self.actor, self.net, self.device, title=f"{self.frames} frames"), self.frames)
-                        if ev["success_rate"] > self.best_success:
+                        if self.is_better(ev):  # higher success; at equal success, faster arrival
                             self.best_success = ev["success_rate"]
+                            self.best_arrival = ev["mean_arrival_time"]
                             self.save("best.pt", with_replay=False)
                     next_eval += eval_every
                 self.history.append(rec)
@@ -256,6 +259,15 @@ class Trainer:
                                run_name="hparams")
             writer.close()
         return s
+
+    def is_better(self, ev: dict) -> bool:
+        """An evaluation beats the best so far if it succeeds more often, or as often and arrives
+        sooner on average (success saturates early in free space; arrival time keeps improving)."""
+        arrival = ev["mean_arrival_time"]
+        arrival = float("inf") if arrival != arrival else arrival  # NaN: nothing arrived
+        if ev["success_rate"] != self.best_success:
+            return ev["success_rate"] > self.best_success
+        return arrival < self.best_arrival
 
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]

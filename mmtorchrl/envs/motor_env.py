@@ -202,7 +202,9 @@ class MotorEnv(EnvBase):
             p, g = sample_start_goal(idx.numel(), self._omap, self._max_target_distance, self.task.threshold,
                                      self.rng, dev)
             pose[idx], goal[idx] = p, g
-        if set_state and tensordict is not None:
+        if tensordict is not None and (set_state or mask is None):
+            # reset(TensorDict(pose=..., desired_goal=...)) starts those episodes (either key optional);
+            # a partial reset (a "_reset" mask, the collector's path) draws new ones unless set_state=True
             pose, goal = self._given_state(tensordict, pose, goal)
         obs, _, _ = self._observation(pose, goal, torch.zeros(n, 1, dtype=torch.int64, device=dev))
         false = torch.zeros(n, 1, dtype=torch.bool, device=dev)

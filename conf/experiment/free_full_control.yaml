@@ -1,0 +1,13 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/free_full_control.pt: full_control, free space, navigation
+#   python train.py experiment=free_full_control
+#   python -m mmtorchrl.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control
+defaults:
+  - override /motor: full_control
+  - override /world: free_space
+  - override /task: navigation
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+hydra:
+  run:
+    dir: outputs/experiment/free_full_control/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,15 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/free_rotor_R1.pt: rotor R=1, free space, navigation
+#   python train.py experiment=free_rotor_R1
+#   python -m mmtorchrl.ship outputs/free_rotor_R1/checkpoints/best.pt free_rotor_R1
+defaults:
+  - override /motor: rotor
+  - override /world: free_space
+  - override /task: navigation
+motor:
+  R: 1.0
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+hydra:
+  run:
+    dir: outputs/free_rotor_R1/${now:%Y-%m-%d_%H-%M-%S}

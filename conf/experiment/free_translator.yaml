@@ -1,0 +1,13 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/free_translator.pt: translator, free space, navigation
+#   python train.py experiment=free_translator
+#   python -m mmtorchrl.ship outputs/experiment/free_translator/<time>/checkpoints/best.pt free_translator
+defaults:
+  - override /motor: translator
+  - override /world: free_space
+  - override /task: navigation
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+hydra:
+  run:
+    dir: outputs/experiment/free_translator/${now:%Y-%m-%d_%H-%M-%S}

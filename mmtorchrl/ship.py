@@ -1,0 +1,36 @@
+"""Ship a trained policy: copy the policy part of a checkpoint into mmtorchrl/pretrained/<name>.pt.
+
+    python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control
+
+The name should be the experiment's (conf/experiment/<name>.yaml) so that the docs' train.py
+command reproduces it; afterwards mmtorchrl.list_pretrained() lists it and
+mmtorchrl.load_policy(name) loads it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .agents.checkpoint import PRETRAINED_DIR, export_policy
+from .physics.motors import ConfigError
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint", help="checkpoint file or run dir")
+    ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
+    a = ap.parse_args(argv)
+    if not a.name.replace("_", "").isalnum():
+        print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
+        return 2
+    try:
+        dest = export_policy(a.checkpoint, PRETRAINED_DIR / f"{a.name}.pt", extra={"name": a.name})
+    except ConfigError as e:
+        print(e, file=sys.stderr)
+        return 2
+    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
