@@ -6,7 +6,7 @@
 
 Writes <run dir>/<experiment>/results.json (every figure: n, mean, std, 95% CI per policy),
 raw series as CSV, paper-style PNGs (one experiment also a GIF), and TensorBoard images under
-<run dir>/tensorboard. Protocols: mmtorchrl/eval/protocols.py; sizes: conf/evaluate/*.yaml.
+<run dir>/tensorboard. Protocols: mmtorchrl/eval/protocols.py; sizes: conf/eval/evaluate/*.yaml.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 from mmtorchrl.eval.report import evaluate
 
 
-@hydra.main(config_path="conf", config_name="evaluate", version_base=None)
+@hydra.main(config_path="conf/eval", config_name="evaluate", version_base=None)
 def main(cfg: DictConfig):
     out = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
     summary = evaluate(cfg, out)

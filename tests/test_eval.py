@@ -21,7 +21,7 @@ POLICIES = "[baseline@full_control,baseline@translator]"
 
 
 def _cfg(*overrides):
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+    with initialize_config_dir(config_dir=str(ROOT / "conf" / "eval"), version_base=None):
         return compose(config_name="evaluate", overrides=["evaluate=tiny", "progress=false", *overrides])
 
 
