@@ -99,3 +99,34 @@ def test_bad_config_values_through_make_env(override, field):
 def test_lambda_zero_means_no_translational_noise_but_rotation_stays():
     env = MotorEnv(lam=0.0, num_envs=1)
     assert env.params.D_t == 0.0 and env.params.sigma_r == 0.0 and env.params.sigma_theta > 0
+
+
+EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml"))
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_every_experiment_composes_and_says_what_it_trains(name):
+    """conf/experiment/<world>_<motor>[_R<r>]: the recipe of the shipped policy of that name."""
+    import re
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    cfg = _cfg(f"experiment={name}", "env.num_envs=2")
+    world, motor, r = re.fullmatch(r"(free|square|cross|timed)_(full_control|rotor|translator)(?:_R(\d+))?",
+                                   name).groups()
+    assert cfg.motor.name == motor and (r is None or cfg.motor.R == float(r))
+    assert cfg.world.name == {"free": "free_space", "timed": "free_space"}.get(world, f"{world}_channel")
+    assert cfg.task.name == ("timed_arrival" if world == "timed" else cfg.task.name)
+    env = make_env(cfg)
+    assert (env.motor, env.world) == (motor, cfg.world.name)
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
+        hcfg = compose(config_name="config", overrides=[f"experiment={name}"], return_hydra_config=True)
+    assert f"outputs/experiment/{name}/" in hcfg.hydra.run.dir
+
+
+def test_experiments_cover_the_shipped_line_up():
+    want = {f"{w}_{m}" for w in ("free", "square", "cross", "timed") for m in ("full_control", "translator")}
+    want |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
+             "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
+    assert want <= set(EXPERIMENTS)

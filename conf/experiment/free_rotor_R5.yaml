@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_rotor_R5.pt: rotor R=5, free space, navigation
 #   python train.py experiment=free_rotor_R5
-#   python -m mmtorchrl.ship outputs/free_rotor_R5/checkpoints/best.pt free_rotor_R5
+#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R5/<time>/checkpoints/best.pt free_rotor_R5
 defaults:
   - override /motor: rotor
   - override /world: free_space
@@ -10,6 +10,11 @@ motor:
   R: 5.0
 agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 600000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
 hydra:
   run:
-    dir: outputs/free_rotor_R5/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/experiment/free_rotor_R5/${now:%Y-%m-%d_%H-%M-%S}

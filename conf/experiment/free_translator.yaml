@@ -8,6 +8,11 @@ defaults:
   - override /task: navigation
 agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 1200000
+train:
+  eval:
+    every_frames: 50000   # best.pt = best success, ties broken by mean arrival time
 hydra:
   run:
     dir: outputs/experiment/free_translator/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,18 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/cross_full_control.pt: full_control, cross channel (finite), navigation
+#   python train.py experiment=cross_full_control
+#   python -m mmtorchrl.ship outputs/experiment/cross_full_control/<time>/checkpoints/best.pt cross_full_control
+defaults:
+  - override /motor: full_control
+  - override /world: cross_channel
+  - override /task: navigation
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 300000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/cross_full_control/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,20 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/cross_rotor_R1.pt: rotor R=1, cross channel (finite), navigation
+#   python train.py experiment=cross_rotor_R1
+#   python -m mmtorchrl.ship outputs/experiment/cross_rotor_R1/<time>/checkpoints/best.pt cross_rotor_R1
+defaults:
+  - override /motor: rotor
+  - override /world: cross_channel
+  - override /task: navigation
+motor:
+  R: 1.0
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 300000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/cross_rotor_R1/${now:%Y-%m-%d_%H-%M-%S}

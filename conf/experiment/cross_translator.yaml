@@ -1,0 +1,18 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/cross_translator.pt: translator, cross channel (finite), navigation
+#   python train.py experiment=cross_translator
+#   python -m mmtorchrl.ship outputs/experiment/cross_translator/<time>/checkpoints/best.pt cross_translator
+defaults:
+  - override /motor: translator
+  - override /world: cross_channel
+  - override /task: navigation
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 600000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/cross_translator/${now:%Y-%m-%d_%H-%M-%S}

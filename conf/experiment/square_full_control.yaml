@@ -1,0 +1,18 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/square_full_control.pt: full_control, square channel (finite), navigation
+#   python train.py experiment=square_full_control
+#   python -m mmtorchrl.ship outputs/experiment/square_full_control/<time>/checkpoints/best.pt square_full_control
+defaults:
+  - override /motor: full_control
+  - override /world: square_channel
+  - override /task: navigation
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 300000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/square_full_control/${now:%Y-%m-%d_%H-%M-%S}

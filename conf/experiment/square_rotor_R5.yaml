@@ -1,0 +1,20 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/square_rotor_R5.pt: rotor R=5, square channel (finite), navigation
+#   python train.py experiment=square_rotor_R5
+#   python -m mmtorchrl.ship outputs/experiment/square_rotor_R5/<time>/checkpoints/best.pt square_rotor_R5
+defaults:
+  - override /motor: rotor
+  - override /world: square_channel
+  - override /task: navigation
+motor:
+  R: 5.0
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 300000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/square_rotor_R5/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,18 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/timed_full_control.pt: full_control, free space, timed arrival (T_c = 5 tau)
+#   python train.py experiment=timed_full_control
+#   python -m mmtorchrl.ship outputs/experiment/timed_full_control/<time>/checkpoints/best.pt timed_full_control
+defaults:
+  - override /motor: full_control
+  - override /world: free_space
+  - override /task: timed_arrival
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 600000
+train:
+  eval:
+    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/timed_full_control/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,18 @@
+# @package _global_
+# Shipped policy mmtorchrl/pretrained/timed_translator.pt: translator, free space, timed arrival (T_c = 5 tau)
+#   python train.py experiment=timed_translator
+#   python -m mmtorchrl.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator
+defaults:
+  - override /motor: translator
+  - override /world: free_space
+  - override /task: timed_arrival
+agent:
+  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+collector:
+  total_frames: 1200000
+train:
+  eval:
+    every_frames: 50000   # best.pt = best success, ties broken by mean arrival time
+hydra:
+  run:
+    dir: outputs/experiment/timed_translator/${now:%Y-%m-%d_%H-%M-%S}
