@@ -159,8 +159,11 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
 def test_best_checkpoint_rule_success_then_arrival_time():
     from mmtorchrl.agents.trainer import Trainer
 
+    from types import SimpleNamespace
+
     t = Trainer.__new__(Trainer)  # only the bookkeeping fields are needed
-    t.best_success, t.best_arrival = -1.0, float("inf")
+    t.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
+    t.best_success, t.best_arrival, t.best_return = -1.0, float("inf"), -float("inf")
 
     def step(success, arrival):
         better = t.is_better({"success_rate": success, "mean_arrival_time": arrival})
@@ -174,3 +177,10 @@ def test_best_checkpoint_rule_success_then_arrival_time():
     assert step(0.9, 3.5)               # same success, faster
     assert not step(0.9, 3.6)
     assert step(1.0, 6.0)
+
+    # localization (no termination): the return (steps within the threshold) decides
+    t.env.task.terminates_on_arrival = False
+    assert t.is_better({"success_rate": 0.5, "mean_arrival_time": 9.0, "return": 40.0})
+    t.best_return = 40.0
+    assert not t.is_better({"success_rate": 1.0, "mean_arrival_time": 1.0, "return": 39.0})
+    assert t.is_better({"success_rate": 0.0, "mean_arrival_time": 1.0, "return": 41.0})

@@ -116,7 +116,7 @@ def test_every_experiment_composes_and_says_what_it_trains(name):
                                    name).groups()
     assert cfg.motor.name == motor and (r is None or cfg.motor.R == float(r))
     assert cfg.world.name == {"free": "free_space", "timed": "free_space"}.get(world, f"{world}_channel")
-    assert cfg.task.name == ("timed_arrival" if world == "timed" else cfg.task.name)
+    assert cfg.task.name == {"free": "localization", "timed": "timed_arrival"}.get(world, "navigation")
     env = make_env(cfg)
     assert (env.motor, env.world) == (motor, cfg.world.name)
     GlobalHydra.instance().clear()

@@ -1,11 +1,11 @@
 # @package _global_
-# Shipped policy mmtorchrl/pretrained/free_rotor_R1.pt: rotor R=1, free space, navigation
+# Shipped policy mmtorchrl/pretrained/free_rotor_R1.pt: rotor R=1, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_rotor_R1
 #   python -m mmtorchrl.ship outputs/experiment/free_rotor_R1/<time>/checkpoints/best.pt free_rotor_R1
 defaults:
   - override /motor: rotor
   - override /world: free_space
-  - override /task: navigation
+  - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
 motor:
   R: 1.0
 agent:

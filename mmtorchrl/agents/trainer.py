@@ -87,6 +87,7 @@ class Trainer:
         self.updates = 0
         self.best_success = -1.0
         self.best_arrival = float("inf")  # mean arrival time of the best evaluation (breaks success ties)
+        self.best_return = -float("inf")  # mean return of the best evaluation (localization's criterion)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         e = t.eval
@@ -105,6 +106,7 @@ class Trainer:
             "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
             "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
             "updates": self.updates, "best_success": self.best_success, "best_arrival": self.best_arrival,
+            "best_return": self.best_return,
             "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
         if with_replay:
@@ -127,6 +129,7 @@ class Trainer:
         self.curriculum.load_state_dict(ck["curriculum"])
         self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
         self.best_arrival = ck.get("best_arrival", float("inf"))
+        self.best_return = ck.get("best_return", -float("inf"))
         if "replay" in ck:
             self.replay.load_state_dict(ck["replay"])
         set_rng_state(ck["rng"], self.env)
@@ -228,7 +231,9 @@ class Trainer:
                                 self.actor, self.net, self.device, title=f"{self.frames} frames"), self.frames)
                         if self.is_better(ev):  # higher success; at equal success, faster arrival
                             self.best_success = ev["success_rate"]
-                            self.best_arrival = ev["mean_arrival_time"]
+                            self.best_return = ev["return"]
+                            a = ev["mean_arrival_time"]
+                            self.best_arrival = a if a == a else float("inf")  # NaN: nothing arrived
                             self.save("best.pt", with_replay=False)
                     next_eval += eval_every
                 self.history.append(rec)
@@ -262,7 +267,11 @@ class Trainer:
 
     def is_better(self, ev: dict) -> bool:
         """An evaluation beats the best so far if it succeeds more often, or as often and arrives
-        sooner on average (success saturates early in free space; arrival time keeps improving)."""
+        sooner on average (success saturates early in free space; arrival time keeps improving).
+        Localization (no termination) compares the return instead: steps spent within the
+        threshold, which rewards both a fast arrival and staying."""
+        if not self.env.task.terminates_on_arrival:
+            return ev["return"] > self.best_return
         arrival = ev["mean_arrival_time"]
         arrival = float("inf") if arrival != arrival else arrival  # NaN: nothing arrived
         if ev["success_rate"] != self.best_success:
