@@ -19,13 +19,16 @@ def _obs(n, W=30, seed=0):
 
 
 @pytest.mark.parametrize("motor,dims", [("full_control", 2), ("rotor", 1), ("translator", 1)])
-@pytest.mark.parametrize("encoder", ["cnn", "mlp"])
+@pytest.mark.parametrize("encoder", ["cnn", "mlp", "mlp_sensor"])
 def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
     net = NetConfig(motor, encoder=encoder, use_time=True)
     target, sensor, time = _obs(16)
-    args = (target, sensor, time) if encoder == "cnn" else (target, time)
+    args = (target, sensor, time) if encoder != "mlp" else (target, time)
     a = Actor(net)(*args)
     assert a.shape == (16, dims)
+    if encoder != "mlp":  # the sensor is an input: another image changes the action
+        actor = Actor(net)
+        assert not torch.allclose(actor(target, sensor, time), actor(target, 1 - sensor, time))
     lo = {"full_control": [-1, 0], "rotor": [-1], "translator": [0]}[motor]
     assert bool((a >= torch.tensor(lo)).all()) and bool((a <= 1).all())
     q = Critic(net)(*args, a)

@@ -32,8 +32,10 @@ def _cfg(*overrides):
     [],
     ["motor=translator", "task=localization"],
     ["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"],
+    ["world=cross_channel", "agent.encoder=mlp_sensor"],
     ["task=timed_arrival", "agent=td3"],
-], ids=["full_control", "translator-localization", "rotor-square_channel", "timed_arrival-td3"])
+], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor",
+                            "timed_arrival-td3"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
     s = train(_cfg(*overrides), run_dir=tmp_path)
     assert s["frames"] == 256 and s["updates"] > 0 and s["episodes"] >= 0

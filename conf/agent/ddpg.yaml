@@ -1,8 +1,9 @@
 # DDPG actor-critic (paper Methods 5.1, Table 1); mmtorchrl/agents/networks.py, factories.py.
 loss: ddpg             # ddpg (torchrl DDPGLoss) | td3 (torchrl TD3Loss: twin critics, target smoothing, delayed actor)
 loss_function: l2      # critic regression loss: l2 | smooth_l1 | l1
-encoder: auto          # auto: mlp in free space (the sensor is all zeros there), cnn (paper conv net) elsewhere
-mlp_hidden: [256, 256] # mlp encoder: hidden layer widths of actor and critic
+encoder: auto          # auto: mlp in free space (the sensor is all zeros there), cnn (paper conv net) elsewhere;
+                       # mlp_sensor: MLP (mlp_hidden) on target + flattened sensor, much cheaper than cnn on a CPU
+mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor and critic
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
 merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)

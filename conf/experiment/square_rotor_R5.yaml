@@ -9,6 +9,7 @@ defaults:
 motor:
   R: 5.0
 agent:
+  encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 300000

@@ -7,6 +7,7 @@ defaults:
   - override /world: square_channel
   - override /task: navigation
 agent:
+  encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000

@@ -82,7 +82,7 @@ class Policy(TensorDictModule):
         return self
 
     def forward(self, tensordict, *args, **kwargs):
-        if self.net.encoder == "cnn" or "sensor" in tensordict.keys():
+        if self.net.uses_sensor or "sensor" in tensordict.keys():
             sensor = tensordict.get("sensor", None)
             if sensor is not None and tuple(sensor.shape[-2:]) != (self.net.sensor_size,) * 2:
                 raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, "

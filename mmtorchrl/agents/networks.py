@@ -1,4 +1,5 @@
-"""Actor and critic networks (paper Methods 5.1.2-5.1.3) and a sensor-free MLP for free space.
+"""Actor and critic networks (paper Methods 5.1.2-5.1.3), a sensor-free MLP for free space and an
+MLP on the flattened sensor (`mlp_sensor`: ~50x cheaper per update than the conv net on a CPU).
 
 Inputs are read from MotorEnv tensordict keys: "target" (motor frame, scaled by 1/target_range),
 "sensor" (1 x W x W uint8, conv encoder only) and, for the timed task, "time" (scaled by 1/T_c).
@@ -19,7 +20,8 @@ from torch.nn import functional as F
 
 from ..physics.motors import ACTION_DIMS, ConfigError
 
-ENCODERS = ("cnn", "mlp")
+ENCODERS = ("cnn", "mlp", "mlp_sensor")
+SENSOR_ENCODERS = ("cnn", "mlp_sensor")  # encoders that read the sensor image
 
 
 class MotorBatchNorm2d(nn.BatchNorm2d):
@@ -63,7 +65,7 @@ class NetConfig:
 
     motor: str
     sensor_size: int = 30
-    encoder: str = "mlp"  # cnn (paper) or mlp (ignores the sensor; for free space)
+    encoder: str = "mlp"  # cnn (paper), mlp (ignores the sensor; free space), mlp_sensor (MLP on target + flat sensor)
     use_time: bool = False  # timed arrival: elapsed time is an input
     target_scale: float = 1.0 / 30.0  # target input scaling (1 / target_range)
     time_scale: float = 1.0 / 5.0  # time input scaling (1 / T_c)
@@ -85,8 +87,12 @@ class NetConfig:
 
     @property
     def in_keys(self) -> list:
-        keys = ["target"] + (["sensor"] if self.encoder == "cnn" else []) + (["time"] if self.use_time else [])
+        keys = ["target"] + (["sensor"] if self.uses_sensor else []) + (["time"] if self.use_time else [])
         return keys
+
+    @property
+    def uses_sensor(self) -> bool:
+        return self.encoder in SENSOR_ENCODERS
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -104,9 +110,9 @@ class _Body(nn.Module):
             self.vec = nn.Sequential(nn.Linear(n_vec, cfg.target_units), nn.ReLU())
             self.head = nn.Sequential(nn.Linear(self.encoder.out_features + cfg.target_units, cfg.merge_units),
                                       nn.ReLU(), nn.Linear(cfg.merge_units, out))
-        else:
+        else:  # mlp: target (+ time, action); mlp_sensor: also the W x W sensor, flattened
             self.encoder = None
-            layers, n = [], n_vec
+            layers, n = [], n_vec + (cfg.sensor_size ** 2 if cfg.encoder == "mlp_sensor" else 0)
             for h in cfg.mlp_hidden:
                 layers += [nn.Linear(n, h), nn.ReLU()]
                 n = h
@@ -118,6 +124,8 @@ class _Body(nn.Module):
             parts.append(time * self.cfg.time_scale)
         if action is not None:
             parts.append(action)
+        if self.cfg.encoder == "mlp_sensor":
+            parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
         vec = torch.cat(parts, -1)
         if self.encoder is None:
             return self.head(vec)
@@ -162,6 +170,6 @@ class Critic(nn.Module):
 
 def _split_rest(cfg: NetConfig, rest):
     rest = list(rest)
-    sensor = rest.pop(0) if cfg.encoder == "cnn" else None
+    sensor = rest.pop(0) if cfg.uses_sensor else None
     time = rest.pop(0) if cfg.use_time else None
     return sensor, time
