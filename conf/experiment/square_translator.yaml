@@ -10,7 +10,7 @@ agent:
   encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
-  total_frames: 600000
+  total_frames: 400000
 train:
   eval:
     every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
