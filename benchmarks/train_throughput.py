@@ -110,13 +110,17 @@ def main():
     bf16_ok = torch.backends.mkldnn.is_available()
     print(f"torch {torch.__version__}, {a.threads} threads, {a.seconds:.0f} s per measurement")
     print("\nupdates/s (DDPG step incl. PER sample + priority update + soft update)")
-    print(f"{'encoder':8s} {'batch':>5s} {'eager fp32':>11s} {'chan_last':>10s} {'ratio':>6s} {'+bf16':>8s} {'ratio':>6s}")
-    for enc in ("cnn", "mlp"):
+    print(f"{'encoder':10s} {'batch':>5s} {'eager fp32':>11s} {'chan_last':>10s} {'ratio':>6s} {'+bf16':>8s} {'ratio':>6s}"
+          f" {'vs cnn eager':>12s}")
+    cnn_eager = {}
+    for enc in ("cnn", "mlp_sensor", "mlp"):
         for bs in (64, 256):
             base = updates_per_s(enc, bs, False, False, a.seconds)
             cl = updates_per_s(enc, bs, True, False, a.seconds) if enc == "cnn" else base
             bf = updates_per_s(enc, bs, enc == "cnn", True, a.seconds) if bf16_ok else float("nan")
-            print(f"{enc:8s} {bs:5d} {base:11.1f} {cl:10.1f} {cl / base:6.2f} {bf:8.1f} {bf / base:6.2f}")
+            cnn_eager.setdefault(bs, base)
+            print(f"{enc:10s} {bs:5d} {base:11.1f} {cl:10.1f} {cl / base:6.2f} {bf:8.1f} {bf / base:6.2f}"
+                  f" {base / cnn_eager[bs]:12.1f}")
     if a.threads > 1:
         print(f"\nthreads (mlp, batch 256, eager): {a.threads} threads vs 1")
         many = updates_per_s("mlp", 256, False, False, a.seconds)
@@ -128,8 +132,10 @@ def main():
     base = collect_frames_per_s("cnn", False, a.seconds)
     cl = collect_frames_per_s("cnn", True, a.seconds)
     print(f"cnn  eager NCHW {base:9.0f}   channels_last {cl:9.0f}   ratio {cl / base:5.2f}")
+    ms = collect_frames_per_s("mlp_sensor", False, a.seconds)
+    print(f"mlp_sensor {ms:9.0f}   (ratio to cnn eager {ms / base:5.2f}, square_channel)")
     mlp = collect_frames_per_s("mlp", False, a.seconds)
-    print(f"mlp  {mlp:9.0f}   (ratio to cnn eager {mlp / base:5.2f})")
+    print(f"mlp  {mlp:9.0f}   (ratio to cnn eager {mlp / base:5.2f}, free space)")
 
 
 if __name__ == "__main__":

@@ -34,8 +34,9 @@ def _cfg(*overrides):
     ["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"],
     ["world=cross_channel", "agent.encoder=mlp_sensor"],
     ["task=timed_arrival", "agent=td3"],
+    ["world=square_channel", "agent.bf16=true", "env.sensor_size=12"],
 ], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor",
-                            "timed_arrival-td3"])
+        "timed_arrival-td3", "square_channel-cnn-bf16"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
     s = train(_cfg(*overrides), run_dir=tmp_path)
     assert s["frames"] == 256 and s["updates"] > 0 and s["episodes"] >= 0

@@ -7,6 +7,7 @@ mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
 merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
+bf16: false            # losses under bfloat16 autocast (cnn batch 256: ~2x the updates/s on this CPU, see benchmarks/train_throughput.py)
 gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)

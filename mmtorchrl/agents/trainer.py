@@ -141,7 +141,9 @@ class Trainer:
         batch = self.replay.sample()
         t_sample = time.perf_counter() - t0
         self.loss.train()
-        out = self.loss(batch)
+        with torch.autocast(torch.device(self.device).type, dtype=torch.bfloat16,
+                            enabled=bool(self.cfg.agent.get("bf16", False))):
+            out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
         value_loss = out["loss_qvalue"] if td3 else out["loss_value"]
         # TD3 delays the actor and target updates; its actor loss (like DDPG's) sees detached critic
