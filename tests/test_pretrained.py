@@ -1,0 +1,78 @@
+"""Every shipped policy (mmtorchrl/pretrained/*.pt) loads, matches the experiment that trains it
+(conf/experiment/<name>.yaml) and clears a loose floor in a short evaluation."""
+import math
+import os
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensordict import TensorDict
+
+import mmtorchrl
+from mmtorchrl.envs import MotorEnv
+
+CONF = os.path.join(os.path.dirname(__file__), "..", "conf")
+NAMES = mmtorchrl.list_pretrained()
+V_MAX, T_C = 20.0, 0.1
+
+# loose floors (the shipped policies' paper-protocol figures are in docs/RESULTS.md)
+TRANSPORT_FLOOR = {"full_control": 0.75, "rotor": 0.7, "translator": 0.2}  # free space, v_max, 10 tau
+CHANNEL_ARRIVED_FLOOR = {"full_control": 0.5, "rotor": 0.5, "translator": 0.2}  # end of channel within 60 tau
+TIMED_ON_TIME_FLOOR, TIMED_EARLY_CEIL = 0.5, 0.2
+
+
+def _experiment(name):
+    with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
+        return compose(config_name="config", overrides=[f"experiment={name}"])
+
+
+def _rollout(env, policy, pose, goal, steps):
+    n = env.num_envs
+    td = env.reset(TensorDict(pose=pose.expand(n, 3).clone(), desired_goal=goal.expand(n, 2).clone(), batch_size=[n]))
+    first = torch.full((n,), float("nan"))
+    for k in range(steps):
+        td = env.step(policy(td))
+        arrived = (td["next", "reward"].reshape(n) != 0) & torch.isnan(first)
+        first[arrived] = (k + 1) * T_C
+        td = td["next"]
+        if not torch.isnan(first).any():
+            break
+    return td, first
+
+
+def test_the_shipped_line_up_is_listed():
+    assert set(NAMES) <= {f[:-5] for f in os.listdir(os.path.join(CONF, "experiment"))}, \
+        "every shipped policy has its recipe in conf/experiment/"
+    assert "free_full_control" in NAMES
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
+    policy = mmtorchrl.load_policy(name)
+    cfg = _experiment(name)
+    m = policy.meta
+    assert (m["motor"], m["world"], m["task"]) == (cfg.motor.name, cfg.world.name, cfg.task.name)
+    assert m["R"] == pytest.approx(float(cfg.motor.R)) and m["W"] == cfg.env.sensor_size
+    motor, R = m["motor"], float(m["R"])
+    torch.manual_seed(0)
+    if m["task"] == "timed_arrival":
+        env = MotorEnv(motor, R=R, task="timed_arrival", num_envs=64, max_steps=None, seed=1)
+        policy.check_env(env)
+        _, first = _rollout(env, policy, torch.zeros(3), torch.tensor([20.0, 20.0]), 300)
+        T_c = env.task.T_c
+        on_time = ((first >= T_c - 1e-6) & (first <= T_c + 1.0 + 1e-6)).float().mean().item()
+        early = (first < T_c - 1e-6).float().mean().item()
+        assert on_time >= TIMED_ON_TIME_FLOOR and early <= TIMED_EARLY_CEIL, (on_time, early)
+    elif m["world"] == "free_space":
+        env = MotorEnv(motor, R=R, task=m["task"], num_envs=32, max_steps=None, seed=1)
+        policy.check_env(env)
+        td, _ = _rollout(env, policy, torch.zeros(3), torch.tensor([1000.0, 0.0]), 100)
+        transport = td["pose"][:, 0].mean().item() / (100 * T_C * V_MAX)
+        assert transport >= TRANSPORT_FLOOR[motor], transport
+    else:
+        env = MotorEnv(motor, R=R, world=m["world"], num_envs=64, max_steps=None, seed=1)
+        policy.check_env(env)
+        goal = torch.tensor([14.0, 105.0 if m["world"] == "square_channel" else 115.0])
+        _, first = _rollout(env, policy, torch.tensor([14.0, 5.0, math.pi / 2]), goal, 600)
+        arrived = (~torch.isnan(first)).float().mean().item()
+        assert arrived >= CHANNEL_ARRIVED_FLOOR[motor], arrived
