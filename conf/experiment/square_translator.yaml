@@ -8,7 +8,7 @@ defaults:
   - override /task: navigation
 agent:
   encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
-  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+  preact_l2: 0.001      # keep: with 0 the sensor MLP saturated into spinning in place (w'=1, v'=0)
 collector:
   total_frames: 400000
 train:
