@@ -7,7 +7,7 @@ defaults:
   - override /world: free_space
   - override /task: timed_arrival
 agent:
-  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+  preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
 collector:
   total_frames: 600000
 train:
