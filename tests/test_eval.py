@@ -140,3 +140,25 @@ def test_summary_statistics():
     assert s["ci95"][0] == pytest.approx(2.0 - 4.303 / 3 ** 0.5, rel=1e-3)
     p = proportion(0, 100)
     assert p["mean"] == 0 and p["ci95"][0] == pytest.approx(0.0, abs=1e-12) and 0 < p["ci95"][1] < 0.05
+
+
+def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
+    import json
+
+    from mmtorchrl.eval import table
+    from mmtorchrl.eval.stats import proportion, summary
+
+    fig = {"fig4b_transport": {"a (x)": summary([0.8, 0.9, 1.0], unit="v_max")},
+           "fig4c_sigma_vs_lambda": {"a (x)": [summary([1.0, 2.0], lam=0.194), summary([3.0, float("nan")], lam=0.4)]},
+           "fig6d_arrival_time": {"b": summary([5.0, 6.0], early=proportion(1, 10), median=5.5)}}
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "results.json").write_text(json.dumps({"experiment": "exp", "seed": 0, "figures": fig}))
+    assert table.main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith("| fig") and not line.startswith("| figure")]
+    assert len(rows) == 4
+    assert "| fig4b_transport | a (x) | 3 | 0.900 [" in rows[0] and "v_max" in rows[0]
+    assert "λ=0.194" in rows[1] and "1 (1 never)" in rows[2]
+    assert "early 10.0 [" in rows[3] and "median 5.50" in rows[3]
+    with pytest.raises(SystemExit):
+        table.main([str(tmp_path / "nothing_here")])
