@@ -78,6 +78,8 @@ def test_protocol_figures_have_the_paper_quantities(all_run):
     timed = figs["timed_arrival"]["fig6d_arrival_time"]
     assert {"full-control (baseline) unconstrained", "full-control (baseline) constrained"} <= set(timed)
     assert timed["full-control (baseline) constrained"]["early"]["mean"] < 0.5
+    c = timed["full-control (baseline) constrained"]
+    assert c["in_window"]["window"] == 1.0 and 0.0 <= c["in_window"]["mean"] <= c["on_time"]["mean"] <= 1.0
     assert timed["full-control (baseline) unconstrained"]["mean"] < 3.0
     maps = figs["policy_maps"]
     assert "full-control (baseline)" in maps["fig2_policy_map_w"] and "translator (baseline)" in maps[

@@ -394,10 +394,12 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             fa = r["first_arrival"]
             ok = ~torch.isnan(fa)
             early = int((fa[ok] < T_c - 1e-6).sum())
+            window = float(cfg.get("window", 1.0))  # "in_window": arrived within [T_c, T_c + window]
+            in_window = int(((fa[ok] >= T_c - 1e-6) & (fa[ok] <= T_c + window + 1e-6)).sum())
             label = f"{e.label} {name}"
             res.setdefault("fig6d_arrival_time", {})[label] = summary(
                 fa, unit="tau", T_c=T_c, early=proportion(early, n), arrived=proportion(int(ok.sum()), n),
-                on_time=proportion(int(ok.sum()) - early, n),
+                on_time=proportion(int(ok.sum()) - early, n), in_window=proportion(in_window, n, window=window),
                 median=float(fa[ok].median()) if ok.any() else None)
             rows += [[e.label, name, i, _f(x)] for i, x in enumerate(fa)]
             hists.append((e.label, name, fa))

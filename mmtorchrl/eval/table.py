@@ -38,7 +38,7 @@ def rows(results: dict) -> list[list[str]]:
                 extras = []
                 if "lam" in s:
                     extras.append(f"λ={s['lam']}")
-                for k in ("early", "on_time", "arrived"):
+                for k in ("early", "on_time", "in_window", "arrived"):
                     if isinstance(s.get(k), dict):
                         extras.append(f"{k} {_interval(s[k], 1, 100.0)}%")
                 if "median" in s and s["median"] is not None:

@@ -39,6 +39,7 @@ timed_arrival:          # Fig. 6
   runs: 1000
   goal: [20.0, 20.0]    # from (0, 0, 0)
   T_c: 5.0
+  window: 1.0           # in_window = fraction arriving within [T_c, T_c + window]
   max_duration: 30.0
   show: 3
   bins: 40
