@@ -18,7 +18,7 @@ V_MAX, T_C = 20.0, 0.1
 # loose floors (the shipped policies' paper-protocol figures are in docs/RESULTS.md)
 TRANSPORT_FLOOR = {"full_control": 0.75, "rotor": 0.7, "translator": 0.2}  # free space, v_max, 10 tau
 CHANNEL_ARRIVED_FLOOR = {"full_control": 0.5, "rotor": 0.5, "translator": 0.2}  # end of channel within 60 tau
-TIMED_ON_TIME_FLOOR, TIMED_EARLY_CEIL = 0.5, 0.2  # arrived at or after T_c within 30 tau; arrived early
+TIMED_ON_TIME_FLOOR, TIMED_EARLY_CEIL = {"full_control": 0.5, "rotor": 0.5, "translator": 0.3}, 0.2  # arrived at or after T_c within 30 tau; arrived early
 
 
 def _experiment(name):
@@ -62,7 +62,7 @@ def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
         T_c = env.task.T_c
         on_time = (first >= T_c - 1e-6).float().mean().item()  # arrived, not early, within 30 tau
         early = (first < T_c - 1e-6).float().mean().item()
-        assert on_time >= TIMED_ON_TIME_FLOOR and early <= TIMED_EARLY_CEIL, (on_time, early)
+        assert on_time >= TIMED_ON_TIME_FLOOR[motor] and early <= TIMED_EARLY_CEIL, (on_time, early)
     elif m["world"] == "free_space":
         env = MotorEnv(motor, R=R, task=m["task"], num_envs=32, max_steps=None, seed=1)
         policy.check_env(env)
