@@ -11,7 +11,11 @@ agent:
   preact_l2: 0.001      # keep: with 0 the sensor MLP saturated into spinning in place (w'=1, v'=0)
 collector:
   total_frames: 300000
+env:
+  max_steps: 200        # 20 tau: a target 100a away can be 150a of zig-zag path
 train:
+  curriculum:
+    T_d: 3000           # slower than the free-space 1000 episodes: the channel is harder
   eval:
     every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
 hydra:
