@@ -1,8 +1,9 @@
 """Actor and critic networks (paper Methods 5.1.2-5.1.3), a sensor-free MLP for free space and an
-MLP on the flattened sensor (`mlp_sensor`: ~50x cheaper per update than the conv net on a CPU).
+MLP on the flattened sensor (`mlp_sensor`: 9-21x the conv net's updates/s on a CPU, see
+benchmarks/train_throughput.py).
 
 Inputs are read from MotorEnv tensordict keys: "target" (motor frame, scaled by 1/target_range),
-"sensor" (1 x W x W uint8, conv encoder only) and, for the timed task, "time" (scaled by 1/T_c).
+"sensor" (1 x W x W uint8, cnn and mlp_sensor encoders only) and, for the timed task, "time" (scaled by 1/T_c).
 
 BatchNorm must not couple motors: `MotorBatchNorm2d` uses batch statistics only in a gradient
 step of the online networks (train mode, grad enabled, weights that require grad). Collection

@@ -57,6 +57,12 @@ def _episode_stats(batch) -> dict:
             "length": length.mean().item()}
 
 
+def _arrival(ev: dict) -> float:
+    """An evaluation's mean arrival time, inf when nothing arrived (NaN)."""
+    a = ev["mean_arrival_time"]
+    return a if a == a else float("inf")
+
+
 class Trainer:
     """Owns every training object; `run()` trains to cfg.collector.total_frames."""
 
@@ -234,8 +240,7 @@ class Trainer:
                         if self.is_better(ev):  # higher success; at equal success, faster arrival
                             self.best_success = ev["success_rate"]
                             self.best_return = ev["return"]
-                            a = ev["mean_arrival_time"]
-                            self.best_arrival = a if a == a else float("inf")  # NaN: nothing arrived
+                            self.best_arrival = _arrival(ev)
                             self.save("best.pt", with_replay=False)
                     next_eval += eval_every
                 self.history.append(rec)
@@ -274,11 +279,9 @@ class Trainer:
         threshold, which rewards both a fast arrival and staying."""
         if not self.env.task.terminates_on_arrival:
             return ev["return"] > self.best_return
-        arrival = ev["mean_arrival_time"]
-        arrival = float("inf") if arrival != arrival else arrival  # NaN: nothing arrived
         if ev["success_rate"] != self.best_success:
             return ev["success_rate"] > self.best_success
-        return arrival < self.best_arrival
+        return _arrival(ev) < self.best_arrival
 
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
