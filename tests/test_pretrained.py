@@ -6,10 +6,10 @@ import os
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from tensordict import TensorDict
 
 import mmtorchrl
 from mmtorchrl.envs import MotorEnv
+from mmtorchrl.eval.protocols import rollout, start_state
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "conf")
 NAMES = mmtorchrl.list_pretrained()
@@ -27,17 +27,9 @@ def _experiment(name):
 
 
 def _rollout(env, policy, pose, goal, steps):
-    n = env.num_envs
-    td = env.reset(TensorDict(pose=pose.expand(n, 3).clone(), desired_goal=goal.expand(n, 2).clone(), batch_size=[n]))
-    first = torch.full((n,), float("nan"))
-    for k in range(steps):
-        td = env.step(policy(td))
-        arrived = (td["next", "reward"].reshape(n) != 0) & torch.isnan(first)
-        first[arrived] = (k + 1) * T_C
-        td = td["next"]
-        if not torch.isnan(first).any():
-            break
-    return td, first
+    r = rollout(env, policy, start_state(env, pose, goal), steps, record_every=None, stop_on_arrival=True,
+                progress=False)
+    return r["td"], r["first_arrival"]
 
 
 def test_the_shipped_line_up_is_listed():
