@@ -12,7 +12,7 @@ agent:
 collector:
   total_frames: 300000
 env:
-  max_steps: 200        # 20 tau: a target 100a away can be 150a of zig-zag path
+  max_steps: 200        # 20 tau: the zig-zag path to a target is longer than its distance
 train:
   curriculum:
     T_d: 3000           # slower than the free-space 1000 episodes: the channel is harder

@@ -28,7 +28,7 @@ def wrap_angle(theta: torch.Tensor) -> torch.Tensor:
 
 def standard_normal(*shape, generator=None, device=None, dtype=torch.float32) -> torch.Tensor:
     """Standard normals of `shape` via in-place `Tensor.normal_`: the same numbers as `torch.randn`
-    with the same generator, measured 1.0-1.3x faster on this CPU. The random numbers are what
+    with the same generator, 1.0-1.3x faster in a quick check on this CPU. The random numbers are what
     bounds the free-space step (100 per motor and control step)."""
     return torch.empty(shape, device=device, dtype=dtype).normal_(generator=generator)
 
