@@ -19,7 +19,7 @@ def _obs(n, W=30, seed=0):
 
 
 @pytest.mark.parametrize("motor,dims", [("full_control", 2), ("rotor", 1), ("translator", 1)])
-@pytest.mark.parametrize("encoder", ["cnn", "mlp", "mlp_sensor"])
+@pytest.mark.parametrize("encoder", ["cnn", "cnn_small", "mlp", "mlp_sensor"])
 def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
     net = NetConfig(motor, encoder=encoder, use_time=True)
     target, sensor, time = _obs(16)

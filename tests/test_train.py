@@ -33,9 +33,10 @@ def _cfg(*overrides):
     ["motor=translator", "task=localization"],
     ["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"],
     ["world=cross_channel", "agent.encoder=mlp_sensor"],
+    ["world=square_channel", "agent.encoder=cnn_small"],
     ["task=timed_arrival", "agent=td3"],
     ["world=square_channel", "agent.bf16=true", "env.sensor_size=12"],
-], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor",
+], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor", "square_channel-cnn_small",
         "timed_arrival-td3", "square_channel-cnn-bf16"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
     s = train(_cfg(*overrides), run_dir=tmp_path)
@@ -118,3 +119,41 @@ def test_cli_run_and_multirun(tmp_path):
     assert runs == ["rotor_R1_lam0.194_free_space_navigation_seed0", "rotor_R3_lam0.194_free_space_navigation_seed0"]
     for r in runs:
         assert mmtorchrl.load_policy(sweep / r / "checkpoints" / "last.pt").meta["R"] in (1.0, 3.0)
+
+
+def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import make_baseline
+
+    cfg = _cfg("world=square_channel", "agent.encoder=cnn_small", "env.sensor_size=12",
+               "collector.demo_frames=128", "collector.demo_noise=0.3", "agent.bc_weight=1.0")
+    tr = Trainer(cfg, run_dir=tmp_path)
+    s = tr.run()
+    assert s["frames"] == 256
+    demo_recs = [h for h in tr.history if h["demo"] == 1.0]
+    assert [h["frames"] for h in demo_recs] == [64, 128]  # the first 128 frames came from the demonstrator
+    # at the curriculum's final distance, which the demonstrations do not advance
+    assert all(h["curriculum_distance"] == tr.env.world_size for h in demo_recs)
+    assert tr.history[2]["curriculum_distance"] < tr.env.world_size
+    assert any("bc_loss" in h for h in tr.history)
+    data = tr.replay[: len(tr.replay)]
+    demo = data["demo"].reshape(-1) & ~data["relabelled"].reshape(-1)
+    assert 0 < int(demo.sum()) < len(tr.replay) and bool((~data["demo"]).any())
+    # demo_action is the planner's clean action for the stored state; the executed action carries the noise
+    d = data[demo]
+    planner = make_baseline(tr.env)
+    clean = planner(d.select("pose", "desired_goal").clone())["action"]
+    torch.testing.assert_close(d["demo_action"], clean)
+    assert not torch.allclose(d["action"], d["demo_action"])
+    # the BC term is the mean squared action error over exactly those transitions
+    bc = tr._bc_loss(data)
+    a = tr.actor.module(*[d[k] for k in tr.net.in_keys])
+    torch.testing.assert_close(bc, (a - d["demo_action"]).pow(2).sum(-1).mean())
+
+
+def test_behaviour_cloning_needs_demonstrations(tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.physics.motors import ConfigError
+
+    with pytest.raises(ConfigError, match="agent.bc_weight"):
+        Trainer(_cfg("agent.bc_weight=1.0"), run_dir=tmp_path)

@@ -2,6 +2,7 @@
 loss: ddpg             # ddpg (torchrl DDPGLoss) | td3 (torchrl TD3Loss: twin critics, target smoothing, delayed actor)
 loss_function: l2      # critic regression loss: l2 | smooth_l1 | l1
 encoder: auto          # auto: mlp in free space (the sensor is all zeros there), cnn (paper conv net) elsewhere;
+                       # cnn_small: two strided convs (16, 32 filters, no BatchNorm) -> MLP (mlp_hidden);
                        # mlp_sensor: MLP (mlp_hidden) on target + flattened sensor, much cheaper than cnn on a CPU
 mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor and critic
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
@@ -13,6 +14,7 @@ tau: 0.01              # soft target update weight: the paper's beta (torchrl So
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)
 lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
 preact_l2: 0.001       # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
+bc_weight: 0.0         # weight of behaviour cloning towards the demonstrator's actions (needs collector.demo_frames > 0)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)

@@ -4,3 +4,7 @@ frames_per_batch: 1280     # frames per collected batch (a multiple of env.num_e
 updates_per_batch: 40      # gradient updates after each batch (updates per frame = this / frames_per_batch)
 warmup_transitions: 2000   # no updates until the replay buffer holds this many transitions
 init_random_frames: 0      # frames collected with uniformly random actions before the policy acts
+demo_frames: 0             # frames first collected by the classical baseline (the geodesic planner in maps,
+                           # mmtorchrl.eval.baselines) at the curriculum's final distance, stored and relabelled
+                           # like the policy's own; counted in total_frames. 0 = no demonstrations
+demo_noise: 0.3            # scale of the OU noise on the demonstrator's actions (the clean action is the BC target)

@@ -9,11 +9,16 @@ defaults:
 motor:
   R: 5.0
 agent:
-  encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
-  preact_l2: 0.001      # keep: with 0 the sensor MLP saturated into spinning in place (w'=1, v'=0)
+  encoder: cnn_small    # two strided convs -> MLP: learns the channel (mlp_sensor reached ~20% eval success) at
+                        # a fraction of the paper conv net's cost per update (docs/TRAINING.md)
+  preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
 collector:
   total_frames: 300000
+env:
+  max_steps: 200        # 20 tau: the zig-zag path to a target is longer than its distance
 train:
+  curriculum:
+    T_d: 3000           # slower than the free-space 1000 episodes: the channel is harder
   eval:
     every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
 hydra:

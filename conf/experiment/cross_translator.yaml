@@ -7,8 +7,9 @@ defaults:
   - override /world: cross_channel
   - override /task: navigation
 agent:
-  encoder: mlp_sensor   # MLP on target + flattened 30x30 sensor: the paper's conv net costs ~1 s per update here
-  preact_l2: 0.001      # keep: with 0 the sensor MLP saturated into spinning in place (w'=1, v'=0)
+  encoder: cnn_small    # two strided convs -> MLP: learns the channel (mlp_sensor reached ~20% eval success) at
+                        # a fraction of the paper conv net's cost per update (docs/TRAINING.md)
+  preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
 collector:
   total_frames: 400000
 train:

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer, TensorDictReplayBuffer
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
@@ -66,6 +66,39 @@ def make_exploration_policy(cfg, actor, action_spec, device="cpu"):
     return TensorDictSequential(actor, ou), ou
 
 
+class DemoActor(TensorDictModuleBase):
+    """A classical baseline (mmtorchrl.eval.baselines: the geodesic planner in maps) as a collector
+    policy: writes its clean action to "demo_action" (the behaviour-cloning target) and to "action"
+    (which the OU module after it perturbs)."""
+
+    def __init__(self, baseline, in_keys):
+        super().__init__()
+        self.baseline = baseline
+        self.in_keys = list(in_keys)
+        self.out_keys = ["action", "demo_action"]
+
+    def forward(self, td):
+        self.baseline(td)
+        td.set("demo_action", td.get("action").clone())
+        return td
+
+
+def make_demo_policy(cfg, env, action_spec, device="cpu"):
+    """Baseline demonstrator + its own OU noise at the fixed scale collector.demo_noise."""
+    from ..eval.baselines import make_baseline
+
+    keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
+    n = cfg.agent.noise
+    scale = float(cfg.collector.demo_noise)
+    if scale < 0:
+        raise ConfigError(f"collector.demo_noise: noise scale must be >= 0, got {scale!r}")
+    ou = OrnsteinUhlenbeckProcessModule(
+        spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
+        eps_init=scale, eps_end=scale, annealing_num_steps=1, safe=True, device=device,
+    )
+    return TensorDictSequential(DemoActor(make_baseline(env), keys), ou)
+
+
 # ====================================================================
 # Collector, replay, hindsight
 # --------------------------------------------------------------------
@@ -98,10 +131,15 @@ def make_relabeller(cfg, env, generator=None) -> HindsightRelabeller:
                                max_carry=int(r.max_carry), generator=generator)
 
 
-def replay_keys(net: NetConfig) -> list:
-    """Keys stored in the replay buffer: what the networks read, root and next, plus relabelling keys."""
+DEMO_KEYS = ["demo", "demo_action"]  # stored when demonstrations are on: flag and the demonstrator's clean action
+
+
+def replay_keys(net: NetConfig, demos: bool = False) -> list:
+    """Keys stored in the replay buffer: what the networks read, root and next, plus relabelling keys
+    (and DEMO_KEYS when the run starts with demonstrations)."""
     obs = list(net.in_keys)
-    return sorted(set(obs + [("next", k) for k in obs] + ["action"] + RELABEL_KEYS), key=str)
+    extra = DEMO_KEYS if demos else []
+    return sorted(set(obs + [("next", k) for k in obs] + ["action"] + RELABEL_KEYS + extra), key=str)
 
 
 # ====================================================================

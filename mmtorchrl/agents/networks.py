@@ -21,8 +21,8 @@ from torch.nn import functional as F
 
 from ..physics.motors import ACTION_DIMS, ConfigError
 
-ENCODERS = ("cnn", "mlp", "mlp_sensor")
-SENSOR_ENCODERS = ("cnn", "mlp_sensor")  # encoders that read the sensor image
+ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
+SENSOR_ENCODERS = ("cnn", "cnn_small", "mlp_sensor")  # encoders that read the sensor image
 
 
 class MotorBatchNorm2d(nn.BatchNorm2d):
@@ -60,13 +60,33 @@ class PaperConvEncoder(nn.Module):
         return self.net(x).reshape(*batch, self.out_features)
 
 
+class SmallConvEncoder(nn.Module):
+    """conv 16 (4x4, stride 2) -> ReLU -> conv 32 (3x3, stride 2) -> ReLU: strided convs instead of the
+    paper's stride-1 convs and max pools, and no BatchNorm, so one motor never sees another's image
+    and a batch-256 update costs a fraction of the paper net's (benchmarks/train_throughput.py)."""
+
+    def __init__(self, sensor_size: int):
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv2d(1, 16, 4, 2), nn.ReLU(), nn.Conv2d(16, 32, 3, 2), nn.ReLU(), nn.Flatten())
+        side = ((sensor_size - 4) // 2 + 1 - 3) // 2 + 1
+        if side < 1:
+            raise ConfigError(f"agent.encoder: cnn_small needs env.sensor_size >= 8, got {sensor_size}")
+        self.out_features = 32 * side * side
+
+    def forward(self, sensor: torch.Tensor) -> torch.Tensor:
+        batch = sensor.shape[:-3]
+        x = sensor.reshape(-1, *sensor.shape[-3:]).to(torch.float32)
+        return self.net(x).reshape(*batch, self.out_features)
+
+
 @dataclass
 class NetConfig:
     """Everything needed to rebuild the networks (stored in checkpoints)."""
 
     motor: str
     sensor_size: int = 30
-    encoder: str = "mlp"  # cnn (paper), mlp (ignores the sensor; free space), mlp_sensor (MLP on target + flat sensor)
+    encoder: str = "mlp"  # cnn (paper), cnn_small (strided convs -> MLP), mlp (ignores the sensor; free space),
+    # mlp_sensor (MLP on target + flat sensor)
     use_time: bool = False  # timed arrival: elapsed time is an input
     target_scale: float = 1.0 / 30.0  # target input scaling (1 / target_range)
     time_scale: float = 1.0 / 5.0  # time input scaling (1 / T_c)
@@ -111,9 +131,11 @@ class _Body(nn.Module):
             self.vec = nn.Sequential(nn.Linear(n_vec, cfg.target_units), nn.ReLU())
             self.head = nn.Sequential(nn.Linear(self.encoder.out_features + cfg.target_units, cfg.merge_units),
                                       nn.ReLU(), nn.Linear(cfg.merge_units, out))
-        else:  # mlp: target (+ time, action); mlp_sensor: also the W x W sensor, flattened
-            self.encoder = None
-            layers, n = [], n_vec + (cfg.sensor_size ** 2 if cfg.encoder == "mlp_sensor" else 0)
+        else:  # mlp: target (+ time, action); mlp_sensor: also the W x W sensor, flattened;
+            # cnn_small: also the small conv encoder's features
+            self.encoder = SmallConvEncoder(cfg.sensor_size) if cfg.encoder == "cnn_small" else None
+            n_img = {"mlp_sensor": cfg.sensor_size ** 2, "cnn_small": getattr(self.encoder, "out_features", 0)}
+            layers, n = [], n_vec + n_img.get(cfg.encoder, 0)
             for h in cfg.mlp_hidden:
                 layers += [nn.Linear(n, h), nn.ReLU()]
                 n = h
@@ -127,8 +149,10 @@ class _Body(nn.Module):
             parts.append(action)
         if self.cfg.encoder == "mlp_sensor":
             parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
+        if self.cfg.encoder == "cnn_small":
+            parts.append(self.encoder(sensor))
         vec = torch.cat(parts, -1)
-        if self.encoder is None:
+        if self.cfg.encoder != "cnn":
             return self.head(vec)
         return self.head(torch.cat([self.encoder(sensor), self.vec(vec)], -1))
 

@@ -24,6 +24,7 @@ from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
     make_actor_critic,
     make_collector,
+    make_demo_policy,
     make_exploration_policy,
     make_loss,
     make_net_config,
@@ -83,7 +84,14 @@ class Trainer:
         self.loss, self.target_updater = make_loss(cfg, self.actor, self.critic, self.train_env.action_spec)
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
         self.replay = make_replay_buffer(cfg, self.device)
-        self.keys = replay_keys(self.net)
+        self.demo_frames = int(cfg.collector.get("demo_frames", 0) or 0)
+        self.bc_weight = float(cfg.agent.get("bc_weight", 0.0) or 0.0)
+        if self.demo_frames < 0:
+            raise ConfigError(f"collector.demo_frames: must be >= 0, got {self.demo_frames}")
+        if self.bc_weight < 0 or (self.bc_weight > 0 and self.demo_frames == 0):
+            raise ConfigError(f"agent.bc_weight: behaviour cloning needs a weight >= 0 and "
+                              f"collector.demo_frames > 0; got {self.bc_weight} with {self.demo_frames} demo frames")
+        self.keys = replay_keys(self.net, demos=self.demo_frames > 0)
         self.her = make_relabeller(cfg, self.env)
         c = t.curriculum
         T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor]
@@ -165,6 +173,9 @@ class Trainer:
                 # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
                 pre = self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys])
                 total = total + coef * pre.pow(2).mean()
+            bc = self._bc_loss(batch)
+            if bc is not None:
+                total = total + self.bc_weight * bc
         total.backward()
         self.opt_critic.step()
         if actor_step:
@@ -173,9 +184,53 @@ class Trainer:
         if hasattr(self.replay, "update_tensordict_priority"):
             self.replay.update_tensordict_priority(batch)
         self.updates += 1
-        return {"actor_loss": out["loss_actor"].item(), "critic_loss": value_loss.item(),
-                "td_error": batch.get("td_error").mean().item(), "t_sample": t_sample,
-                "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
+        rec = {"actor_loss": out["loss_actor"].item(), "critic_loss": value_loss.item(),
+               "td_error": batch.get("td_error").mean().item(), "t_sample": t_sample,
+               "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
+        if actor_step and bc is not None:
+            rec["bc_loss"] = bc.item()
+        return rec
+
+    def _bc_loss(self, batch):
+        """Behaviour cloning on demonstration transitions (not their hindsight copies, whose goal the
+        demonstrator never aimed at): mean squared distance of the actor's action from the
+        demonstrator's clean action (TD3+BC style, added to the DDPG actor loss). None when off or
+        when the batch holds no demonstration."""
+        if not self.bc_weight or "demo" not in batch.keys():
+            return None
+        mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
+        if not bool(mask.any()):
+            return None
+        obs = [batch.get(k)[mask] for k in self.net.in_keys]
+        a = self.actor.module(*obs)
+        return (a - batch.get("demo_action")[mask].to(a.dtype)).pow(2).sum(-1).mean()
+
+    def _batches(self, remaining: int):
+        """(is_demo, batch) pairs: first the demonstrator's frames still owed (collector.demo_frames,
+        counted in self.frames, so a resume continues them), then the policy's."""
+        cfg = self.cfg
+        n_demo = max(0, min(self.demo_frames - self.frames, remaining))
+        if n_demo > 0:
+            demo = make_demo_policy(cfg, self.env, self.train_env.action_spec, self.device)
+            collector = make_collector(cfg, self.train_env, demo, n_demo, self.device)
+            try:
+                for batch in collector:
+                    yield True, batch
+                    if self.frames >= self.demo_frames:
+                        break
+            finally:
+                collector.shutdown()
+            self.her.reset()  # the envs restart with the policy's collector: drop unfinished demo episodes
+            self.curriculum.advance(0, self.env)
+            remaining -= n_demo
+        if remaining <= 0:
+            return
+        collector = make_collector(cfg, self.train_env, self.explore, remaining, self.device)
+        try:
+            for batch in collector:
+                yield False, batch
+        finally:
+            collector.shutdown()
 
     # ---- the loop ------------------------------------------------------------------------------
     def run(self) -> dict:
@@ -187,7 +242,6 @@ class Trainer:
         remaining = total - self.frames
         if remaining <= 0:
             return self.summary()
-        collector = make_collector(cfg, self.train_env, self.explore, remaining, self.device)
         updates_per_batch = int(cfg.collector.updates_per_batch)
         warmup = int(cfg.collector.warmup_transitions)
         eval_every = int(t.eval.every_frames or 0)
@@ -198,18 +252,27 @@ class Trainer:
         t_start = time.perf_counter()
         frames0 = self.frames
         t_collect0 = time.perf_counter()
+        batches = self._batches(remaining)
         try:
-            for batch in collector:
+            for is_demo, batch in batches:
                 t_collect = time.perf_counter() - t_collect0
                 self.frames += batch.numel()
                 ep = _episode_stats(batch)
-                dist = self.curriculum.advance(ep["episodes"], self.env)
+                if is_demo:  # demonstrations run at the curriculum's final distance and do not advance it
+                    dist = self.env.max_target_distance = self.curriculum.S_m * self.curriculum.T_e
+                else:
+                    dist = self.curriculum.advance(ep["episodes"], self.env)
                 t0 = time.perf_counter()
+                if self.demo_frames > 0:
+                    batch.set("demo", torch.full((*batch.shape, 1), is_demo, dtype=torch.bool, device=batch.device))
+                    if not is_demo:
+                        batch.set("demo_action", torch.zeros_like(batch.get("action")))
                 flat = self.her(batch.select(*self.keys))
                 if flat.shape[0]:
                     self.replay.extend(flat.exclude("her_source"))
                 t_store = time.perf_counter() - t0
-                self.ou.step(batch.numel())
+                if not is_demo:
+                    self.ou.step(batch.numel())
                 t0 = time.perf_counter()
                 logs = []
                 if len(self.replay) >= max(warmup, int(cfg.agent.batch_size)):
@@ -218,13 +281,14 @@ class Trainer:
                 t_update = time.perf_counter() - t0
                 self.actor.eval()
                 rec = {"frames": self.frames, "episodes": self.curriculum.episodes, "curriculum_distance": dist,
+                       "demo": float(is_demo),
                        "noise_scale": float(self.ou.eps), "replay_size": len(self.replay),
                        "time/collect": t_collect, "time/store": t_store, "time/update": t_update,
                        "time/frames_per_s": batch.numel() / max(t_collect, 1e-9),
                        "time/updates_per_s": len(logs) / max(t_update, 1e-9) if logs else 0.0}
                 for k in ("success", "return", "length"):
-                    if k in ep:
-                        rec[f"episode_{k}"] = ep[k]
+                    if k in ep:  # the demonstrator's episodes are logged apart from the policy's
+                        rec[f"{'demo_' if is_demo else ''}episode_{k}"] = ep[k]
                 for k in logs[0] if logs else ():
                     rec[k] = float(np.mean([d[k] for d in logs]))
                 if logs:
@@ -259,7 +323,7 @@ class Trainer:
                 if self.frames >= total:
                     break
         finally:
-            collector.shutdown()
+            batches.close()
             if bar is not None:
                 bar.close()
         s = self.summary()

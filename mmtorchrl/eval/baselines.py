@@ -98,6 +98,7 @@ def cone_translator(local, params: BaselineParams, step: float, d_stop=0.0, to_g
 
 
 _FIELD_CACHE: dict = {}
+_FIELD_CACHE_SIZE = 1024  # fields kept (one per goal; ~60 kB each in the test channels)
 
 
 class GeodesicPlanner:
@@ -199,8 +200,8 @@ class GeodesicPlanner:
             ahead = succ[ahead]
         out = dict(D=D.reshape(-1), ahead=ahead, pts=pts.reshape(-1, 2), H=H, L=L, y_lo=y_lo,
                    goal=g)
-        if len(_FIELD_CACHE) > 64:
-            _FIELD_CACHE.clear()
+        if len(_FIELD_CACHE) >= _FIELD_CACHE_SIZE:  # drop the oldest: a training batch of 64+ envs keeps
+            _FIELD_CACHE.pop(next(iter(_FIELD_CACHE)))  # its live goals' fields (a full clear would thrash)
         _FIELD_CACHE[key] = out
         return out
 
