@@ -157,3 +157,16 @@ def test_behaviour_cloning_needs_demonstrations(tmp_path):
 
     with pytest.raises(ConfigError, match="agent.bc_weight"):
         Trainer(_cfg("agent.bc_weight=1.0"), run_dir=tmp_path)
+
+
+def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
+    # numba's OpenMP layer shares torch's libgomp: launching it used to reset torch to one thread
+    # per core, so two 1-thread trainings on two cores each spun a second thread (~10x slower)
+    from mmtorchrl.physics.obstacles import _HAVE_NUMBA
+    before = torch.get_num_threads()
+    try:
+        train(_cfg("world=square_channel", "env.sensor_size=12", "train.threads=1", "env.backend=auto"),
+              run_dir=tmp_path)
+        assert torch.get_num_threads() == 1, f"numba available: {_HAVE_NUMBA}"
+    finally:
+        torch.set_num_threads(before)

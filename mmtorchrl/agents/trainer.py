@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 
 from ..factories import make_env
 from ..physics.motors import ConfigError
+from ..physics.obstacles import set_num_threads
 from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from .curriculum import DistanceCurriculum
 from .evaluation import FixedEvalSet, policy_map_figure
@@ -71,7 +72,7 @@ class Trainer:
         self.cfg = cfg
         t = cfg.train
         if t.threads:
-            torch.set_num_threads(int(t.threads))
+            set_num_threads(int(t.threads))
         seed = int(cfg.env.seed)
         seed_everything(seed)
         self.run_dir = Path(run_dir or ".").resolve()

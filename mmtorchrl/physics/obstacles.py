@@ -129,6 +129,18 @@ try:  # pragma: no cover - import guard
 except Exception:  # pragma: no cover
     _HAVE_NUMBA = False
 
+
+
+def set_num_threads(n: int):
+    """Threads for torch's and numba's pools (the numba kernels run `prange` loops). Two trainings
+    on two cores with 1 torch thread each but numba's default of one thread per core ran ~10x
+    slower than alone (spinning OpenMP workers: numba's OpenMP layer shares torch's libgomp and
+    launching it set torch's count back to 2), so `train.threads` sets both."""
+    if _HAVE_NUMBA:  # first: launching numba's OpenMP layer resets the shared libgomp's thread count
+        numba.set_num_threads(min(int(n), numba.config.NUMBA_NUM_THREADS))
+    torch.set_num_threads(int(n))
+
+
 if _HAVE_NUMBA:
 
     @numba.njit(cache=True, fastmath=False, inline="always")
