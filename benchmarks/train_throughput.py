@@ -28,6 +28,7 @@ from mmtorchrl.agents.factories import (
 )
 from mmtorchrl.agents.networks import NetConfig
 from mmtorchrl.envs import MotorEnv
+from mmtorchrl.physics.obstacles import set_num_threads
 
 CFG = OmegaConf.create({
     "agent": {"loss": "ddpg", "loss_function": "l2", "gamma": 0.99, "tau": 0.01, "lr_actor": 2.5e-4,
@@ -106,14 +107,14 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seconds", type=float, default=3.0)
     a = ap.parse_args()
-    torch.set_num_threads(a.threads)
+    set_num_threads(a.threads)  # torch's and numba's (the channel env's kernels)
     bf16_ok = torch.backends.mkldnn.is_available()
     print(f"torch {torch.__version__}, {a.threads} threads, {a.seconds:.0f} s per measurement")
     print("\nupdates/s (DDPG step incl. PER sample + priority update + soft update)")
     print(f"{'encoder':10s} {'batch':>5s} {'eager fp32':>11s} {'chan_last':>10s} {'ratio':>6s} {'+bf16':>8s} {'ratio':>6s}"
           f" {'vs cnn eager':>12s}")
     cnn_eager = {}
-    for enc in ("cnn", "mlp_sensor", "mlp"):
+    for enc in ("cnn", "cnn_small", "mlp_sensor", "mlp"):
         for bs in (64, 256):
             base = updates_per_s(enc, bs, False, False, a.seconds)
             cl = updates_per_s(enc, bs, True, False, a.seconds) if enc == "cnn" else base
@@ -124,16 +125,17 @@ def main():
     if a.threads > 1:
         print(f"\nthreads (mlp, batch 256, eager): {a.threads} threads vs 1")
         many = updates_per_s("mlp", 256, False, False, a.seconds)
-        torch.set_num_threads(1)
+        set_num_threads(1)
         one = updates_per_s("mlp", 256, False, False, a.seconds)
-        torch.set_num_threads(a.threads)
+        set_num_threads(a.threads)
         print(f"{a.threads} threads {many:8.1f}   1 thread {one:8.1f}   ratio {one / many:5.2f}")
     print("\ncollection frames/s (64 envs, OU-noised actor in the loop; cnn in square_channel, mlp in free space)")
     base = collect_frames_per_s("cnn", False, a.seconds)
     cl = collect_frames_per_s("cnn", True, a.seconds)
     print(f"cnn  eager NCHW {base:9.0f}   channels_last {cl:9.0f}   ratio {cl / base:5.2f}")
-    ms = collect_frames_per_s("mlp_sensor", False, a.seconds)
-    print(f"mlp_sensor {ms:9.0f}   (ratio to cnn eager {ms / base:5.2f}, square_channel)")
+    for enc in ("cnn_small", "mlp_sensor"):
+        ms = collect_frames_per_s(enc, False, a.seconds)
+        print(f"{enc:10s} {ms:9.0f}   (ratio to cnn eager {ms / base:5.2f}, square_channel)")
     mlp = collect_frames_per_s("mlp", False, a.seconds)
     print(f"mlp  {mlp:9.0f}   (ratio to cnn eager {mlp / base:5.2f}, free space)")
 

@@ -170,3 +170,19 @@ def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
         assert torch.get_num_threads() == 1, f"numba available: {_HAVE_NUMBA}"
     finally:
         torch.set_num_threads(before)
+
+
+def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys):
+    from mmtorchrl.agents import runlog
+
+    s = train(_cfg(), run_dir=tmp_path)
+    hist = runlog.eval_history(tmp_path)
+    assert [h["frames"] for h in hist] == [128, 256]
+    assert [h["success_rate"] for h in hist] == [r["eval/success_rate"] for r in s["history"] if "eval/success_rate" in r]
+    assert 0 <= hist[0]["seconds"] <= hist[1]["seconds"]
+    assert runlog.first_reaching(hist, 2.0) is None
+    assert runlog.first_reaching(hist, 0.0) == hist[0]
+    assert runlog.main([str(tmp_path), "--first", "0"]) == 0
+    assert "first evaluation with success >= 0.00: 128 frames" in capsys.readouterr().out
+    assert runlog.main([str(tmp_path / "missing")]) == 2
+    assert "no TensorBoard folder" in capsys.readouterr().err

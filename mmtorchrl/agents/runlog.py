@@ -1,0 +1,65 @@
+"""How fast a training run learned: its evaluations against frames and wall-clock, read from the
+run's TensorBoard events.
+
+    python -m mmtorchrl.agents.runlog outputs/experiment/square_full_control/<time>
+    python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
+
+Wall-clock is measured from the run's first logged scalar (the end of its first collected batch),
+so it leaves out start-up (imports, numba compilation: seconds) and counts everything after it:
+collection, updates, evaluations, checkpoints. A resumed run's pause shows as a jump.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from ..physics.motors import ConfigError
+
+
+def eval_history(run_dir) -> list[dict]:
+    """[{frames, seconds, success_rate, mean_arrival_time}] for every evaluation of a run."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = Path(run_dir) / "tb"
+    if not tb.is_dir():
+        raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
+    ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
+    ea.Reload()
+    tags = set(ea.Tags()["scalars"])
+    if "eval/success_rate" not in tags:
+        return []
+    t0 = min(ea.Scalars(t)[0].wall_time for t in tags if ea.Scalars(t))
+    arrival = {e.step: e.value for e in ea.Scalars("eval/mean_arrival_time")} if "eval/mean_arrival_time" in tags else {}
+    return [{"frames": int(e.step), "seconds": e.wall_time - t0, "success_rate": e.value,
+             "mean_arrival_time": arrival.get(e.step, math.nan)} for e in ea.Scalars("eval/success_rate")]
+
+
+def first_reaching(history: list[dict], success: float) -> dict | None:
+    """The first evaluation with success_rate >= success, or None."""
+    return next((h for h in history if h["success_rate"] >= success), None)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run_dir")
+    ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
+    a = ap.parse_args(argv)
+    try:
+        hist = eval_history(a.run_dir)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print("| frames | wall-clock / min | eval success | mean arrival / τ |\n|---|---|---|---|")
+    for h in hist:
+        print(f"| {h['frames']} | {h['seconds'] / 60:.1f} | {h['success_rate']:.2f} | {h['mean_arrival_time']:.2f} |")
+    if a.first is not None:
+        h = first_reaching(hist, a.first)
+        print(f"\nfirst evaluation with success >= {a.first:.2f}: " +
+              (f"{h['frames']} frames, {h['seconds'] / 60:.1f} min" if h else "none"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
