@@ -9,7 +9,8 @@ defaults:
 agent:
   encoder: cnn_small    # two strided convs -> MLP: learns the channel (mlp_sensor reached ~20% eval success) at
                         # a fraction of the paper conv net's cost per update (docs/TRAINING.md)
-  preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
+  preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 holds v' near 0.88
+                        # (square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
 collector:
   total_frames: 300000
 env:
