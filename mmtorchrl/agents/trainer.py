@@ -211,7 +211,8 @@ class Trainer:
         counted in self.frames, so a resume continues them), then the policy's."""
         cfg = self.cfg
         n_demo = max(0, min(self.demo_frames - self.frames, remaining))
-        if n_demo > 0:
+        if n_demo > 0:  # at the curriculum's final distance, from the collector's first reset on
+            self.env.max_target_distance = self.curriculum.S_m * self.curriculum.T_e
             demo = make_demo_policy(cfg, self.env, self.train_env.action_spec, self.device)
             collector = make_collector(cfg, self.train_env, demo, n_demo, self.device)
             try:
