@@ -186,3 +186,12 @@ def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys
     assert "first evaluation with success >= 0.00: 128 frames" in capsys.readouterr().out
     assert runlog.main([str(tmp_path / "missing")]) == 2
     assert "no TensorBoard folder" in capsys.readouterr().err
+
+
+def test_update_records_with_different_keys_average_per_key():
+    # a batch without demonstrations has no bc_loss: averaging must not need it in every record
+    from mmtorchrl.agents.trainer import mean_logs
+
+    out = mean_logs([{"actor_loss": 1.0, "bc_loss": 0.5}, {"actor_loss": 3.0}, {"actor_loss": 2.0, "bc_loss": 1.5}])
+    assert out == {"actor_loss": 2.0, "bc_loss": 1.0}
+    assert mean_logs([]) == {}

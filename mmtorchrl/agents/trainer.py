@@ -59,6 +59,13 @@ def _episode_stats(batch) -> dict:
             "length": length.mean().item()}
 
 
+def mean_logs(logs: list) -> dict:
+    """Mean of each key over the update records that have it (bc_loss only exists for updates
+    whose batch held a demonstration; TD3's actor-free steps have no actor terms)."""
+    keys = dict.fromkeys(k for d in logs for k in d)
+    return {k: float(np.mean([d[k] for d in logs if k in d])) for k in keys}
+
+
 def _arrival(ev: dict) -> float:
     """An evaluation's mean arrival time, inf when nothing arrived (NaN)."""
     a = ev["mean_arrival_time"]
@@ -291,8 +298,7 @@ class Trainer:
                 for k in ("success", "return", "length"):
                     if k in ep:  # the demonstrator's episodes are logged apart from the policy's
                         rec[f"{'demo_' if is_demo else ''}episode_{k}"] = ep[k]
-                for k in logs[0] if logs else ():
-                    rec[k] = float(np.mean([d[k] for d in logs]))
+                rec.update(mean_logs(logs))
                 if logs:
                     rec["time/sample"] = rec.pop("t_sample") * len(logs)
                     rec["time/update"] = t_update - rec["time/sample"]
