@@ -19,10 +19,15 @@ class DistanceCurriculum:
         self.min_distance = float(min_distance)
         self.episodes = 0
 
+    @property
+    def final_distance(self) -> float:
+        """S_m T_e: where the curriculum ends (and where it stays when disabled)."""
+        return self.S_m * self.T_e
+
     def distance(self, k: float | None = None) -> float:
         k = self.episodes if k is None else k
         if not self.enabled:
-            return self.S_m * self.T_e
+            return self.final_distance
         d = self.S_m * (self.T_e + (self.T_s - self.T_e) * math.exp(-k / self.T_d))
         return max(d, self.min_distance)
 

@@ -58,12 +58,18 @@ def make_exploration_policy(cfg, actor, action_spec, device="cpu"):
     its scale annealed linearly from eps_init to eps_end over anneal_frames; actions clipped to the spec."""
     n = cfg.agent.noise
     anneal = int(n.anneal_frames) if n.anneal_frames else int(cfg.collector.total_frames)
-    ou = OrnsteinUhlenbeckProcessModule(
-        spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
-        eps_init=float(n.eps_init), eps_end=float(n.eps_end), annealing_num_steps=max(anneal, 1),
-        safe=True, device=device,
-    )
+    ou = _ou_noise(cfg, action_spec, float(n.eps_init), float(n.eps_end), anneal, device)
     return TensorDictSequential(actor, ou), ou
+
+
+def _ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, device):
+    """TorchRL's OU module with cfg.agent.noise's sigma, theta and dt, its scale going linearly from
+    eps_init to eps_end over `anneal` frames."""
+    n = cfg.agent.noise
+    return OrnsteinUhlenbeckProcessModule(
+        spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
+        eps_init=eps_init, eps_end=eps_end, annealing_num_steps=max(int(anneal), 1), safe=True, device=device,
+    )
 
 
 class DemoActor(TensorDictModuleBase):
@@ -88,14 +94,10 @@ def make_demo_policy(cfg, env, action_spec, device="cpu"):
     from ..eval.baselines import make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
-    n = cfg.agent.noise
     scale = float(cfg.collector.demo_noise)
     if scale < 0:
         raise ConfigError(f"collector.demo_noise: noise scale must be >= 0, got {scale!r}")
-    ou = OrnsteinUhlenbeckProcessModule(
-        spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
-        eps_init=scale, eps_end=scale, annealing_num_steps=1, safe=True, device=device,
-    )
+    ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
     return TensorDictSequential(DemoActor(make_baseline(env), keys), ou)
 
 

@@ -54,11 +54,15 @@ class PaperConvEncoder(nn.Module):
             self.net.to(memory_format=torch.channels_last)
 
     def forward(self, sensor: torch.Tensor) -> torch.Tensor:
-        batch = sensor.shape[:-3]
-        x = sensor.reshape(-1, *sensor.shape[-3:]).to(torch.float32)
+        batch, x = _images(sensor)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
         return self.net(x).reshape(*batch, self.out_features)
+
+
+def _images(sensor: torch.Tensor):
+    """(leading batch shape, float (B, 1, W, W) images) of a sensor tensor (..., 1, W, W)."""
+    return sensor.shape[:-3], sensor.reshape(-1, *sensor.shape[-3:]).to(torch.float32)
 
 
 class SmallConvEncoder(nn.Module):
@@ -75,8 +79,7 @@ class SmallConvEncoder(nn.Module):
         self.out_features = 32 * side * side
 
     def forward(self, sensor: torch.Tensor) -> torch.Tensor:
-        batch = sensor.shape[:-3]
-        x = sensor.reshape(-1, *sensor.shape[-3:]).to(torch.float32)
+        batch, x = _images(sensor)
         return self.net(x).reshape(*batch, self.out_features)
 
 

@@ -113,7 +113,7 @@ class Trainer:
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         e = t.eval
-        eval_dist = float(e.max_distance) if e.max_distance else self.env.world_size * float(c.T_e)
+        eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
                                      seed=int(e.seed)) if int(e.num_episodes) > 0 else None
         if cfg.get("resume"):
@@ -219,7 +219,7 @@ class Trainer:
         cfg = self.cfg
         n_demo = max(0, min(self.demo_frames - self.frames, remaining))
         if n_demo > 0:  # at the curriculum's final distance, from the collector's first reset on
-            self.env.max_target_distance = self.curriculum.S_m * self.curriculum.T_e
+            self.env.max_target_distance = self.curriculum.final_distance
             demo = make_demo_policy(cfg, self.env, self.train_env.action_spec, self.device)
             collector = make_collector(cfg, self.train_env, demo, n_demo, self.device)
             try:
@@ -267,10 +267,8 @@ class Trainer:
                 t_collect = time.perf_counter() - t_collect0
                 self.frames += batch.numel()
                 ep = _episode_stats(batch)
-                if is_demo:  # demonstrations run at the curriculum's final distance and do not advance it
-                    dist = self.env.max_target_distance = self.curriculum.S_m * self.curriculum.T_e
-                else:
-                    dist = self.curriculum.advance(ep["episodes"], self.env)
+                # demonstrations run at the curriculum's final distance (set in _batches) and do not advance it
+                dist = self.curriculum.final_distance if is_demo else self.curriculum.advance(ep["episodes"], self.env)
                 t0 = time.perf_counter()
                 if self.demo_frames > 0:
                     batch.set("demo", torch.full((*batch.shape, 1), is_demo, dtype=torch.bool, device=batch.device))

@@ -130,7 +130,6 @@ except Exception:  # pragma: no cover
     _HAVE_NUMBA = False
 
 
-
 def set_num_threads(n: int):
     """Threads for torch's and numba's pools (the numba kernels run `prange` loops). Two trainings
     on two cores with 1 torch thread each but numba's default of one thread per core ran ~10x
