@@ -9,7 +9,7 @@ defaults:
 agent:
   encoder: cnn_small    # two strided convs -> MLP: learns the channel (mlp_sensor reached ~20% eval success) at
                         # a fraction of the paper conv net's cost per update (docs/TRAINING.md)
-  preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 holds v' near 0.88
+  preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
                         # (square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
 collector:
   total_frames: 300000
