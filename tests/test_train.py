@@ -195,3 +195,26 @@ def test_update_records_with_different_keys_average_per_key():
     out = mean_logs([{"actor_loss": 1.0, "bc_loss": 0.5}, {"actor_loss": 3.0}, {"actor_loss": 2.0, "bc_loss": 1.5}])
     assert out == {"actor_loss": 2.0, "bc_loss": 1.0}
     assert mean_logs([]) == {}
+
+
+def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
+    from torch.utils.tensorboard import SummaryWriter
+
+    from mmtorchrl.agents import runlog
+
+    for name, vals in {"her0_seed0": [0.2, 0.6], "her0_seed1": [0.4, 1.0], "her0.8_seed0": [0.5]}.items():
+        w = SummaryWriter(str(tmp_path / name / "tb"))
+        for i, v in enumerate(vals):
+            w.add_scalar("eval/success_rate", v, (i + 1) * 100)
+        w.close()
+    (tmp_path / ".hydra").mkdir()  # a multirun's own folders without tb/ are skipped
+    table = runlog.sweep_table(tmp_path).splitlines()
+    assert table[0] == "| run | 100 | 200 |"
+    assert "| her0_seed1 | 0.40 | 1.00 |" in table
+    assert "| her0.8_seed0 | 0.50 | – |" in table
+    assert "| her0_seed* (mean of 2) | 0.30 | 0.80 |" in table
+    assert not any(r.startswith("| her0.8_seed*") for r in table)  # one seed: no mean row
+    assert runlog.main([str(tmp_path)]) == 0 and "her0_seed* (mean of 2)" in capsys.readouterr().out
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert runlog.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err

@@ -3,6 +3,7 @@ run's TensorBoard events.
 
     python -m mmtorchrl.agents.runlog outputs/experiment/square_full_control/<time>
     python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
+    python -m mmtorchrl.agents.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
 
 Wall-clock is measured from the run's first logged scalar (the end of its first collected batch),
 so it leaves out start-up (imports, numba compilation: seconds) and counts everything after it:
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -41,12 +43,40 @@ def first_reaching(history: list[dict], success: float) -> dict | None:
     return next((h for h in history if h["success_rate"] >= success), None)
 
 
+def sweep_table(sweep_dir) -> str:
+    """Markdown table of a multirun: one row per run folder (sorted by name) with its evaluation
+    success at every evaluated frame count, then, for runs whose names differ only in a trailing
+    `seed<k>`, the mean over those seeds ("<name>seed*", with the number of seeds)."""
+    runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
+    if not runs:
+        raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
+    hists = {d.name: {h["frames"]: h["success_rate"] for h in eval_history(d)} for d in runs}
+    frames = sorted({f for h in hists.values() for f in h})
+    cell = lambda v: "–" if v is None else f"{v:.2f}"  # noqa: E731
+    lines = ["| run | " + " | ".join(f"{f}" for f in frames) + " |", "|---" * (len(frames) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(cell(h.get(f)) for f in frames) + " |" for name, h in hists.items()]
+    groups: dict[str, list[dict]] = {}
+    for name, h in hists.items():
+        m = re.fullmatch(r"(.*seed)\d+", name)
+        if m:
+            groups.setdefault(m.group(1), []).append(h)
+    for g, hs in groups.items():
+        if len(hs) > 1:
+            vals = [[h[f] for h in hs if f in h] for f in frames]
+            lines.append(f"| {g}* (mean of {len(hs)}) | " +
+                         " | ".join(cell(sum(v) / len(v) if len(v) == len(hs) else None) for v in vals) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir")
     ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
     a = ap.parse_args(argv)
     try:
+        if not (Path(a.run_dir) / "tb").is_dir() and Path(a.run_dir).is_dir():
+            print("eval success by frames\n\n" + sweep_table(a.run_dir))
+            return 0
         hist = eval_history(a.run_dir)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
