@@ -5,6 +5,7 @@
 defaults:
   - override /motor: rotor
   - override /world: free_space
+  - override /agent: td3   # TD3: transport 0.910 v_max vs 0.888 with DDPG (docs/RESULTS.md)
   - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
 motor:
   R: 1.0
