@@ -6,6 +6,7 @@ defaults:
   - override /motor: rotor
   - override /world: free_space
   - override /task: timed_arrival
+  - override /agent: td3   # TD3: 14.1% of arrivals within [T_c, T_c + 1 tau] vs 9.7% with DDPG (docs/RESULTS.md)
 motor:
   R: 5.0
 agent:
