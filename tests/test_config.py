@@ -101,7 +101,9 @@ def test_lambda_zero_means_no_translational_noise_but_rotation_stays():
     assert env.params.D_t == 0.0 and env.params.sigma_r == 0.0 and env.params.sigma_theta > 0
 
 
-EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml"))
+# recipes; _base.yaml and _channel.yaml hold what several recipes share
+EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml")
+                     and not f.startswith("_"))
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -123,7 +125,13 @@ def test_every_experiment_composes_and_says_what_it_trains(name):
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
         hcfg = compose(config_name="config", overrides=[f"experiment={name}"], return_hydra_config=True)
-    assert f"outputs/experiment/{name}/" in hcfg.hydra.run.dir
+    from hydra.core.hydra_config import HydraConfig
+
+    HydraConfig.instance().set_config(hcfg)  # resolves ${hydra:runtime.choices.experiment} as train.py would
+    try:
+        assert f"outputs/experiment/{name}/" in hcfg.hydra.run.dir
+    finally:
+        HydraConfig.instance().cfg = None
 
 
 def test_experiments_cover_the_shipped_line_up():

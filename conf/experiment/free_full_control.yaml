@@ -3,6 +3,7 @@
 #   python train.py experiment=free_full_control
 #   python -m mmtorchrl.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control
 defaults:
+  - _base
   - override /motor: full_control
   - override /world: free_space
   - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
@@ -10,9 +11,3 @@ agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000
-train:
-  eval:
-    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/free_full_control/${now:%Y-%m-%d_%H-%M-%S}

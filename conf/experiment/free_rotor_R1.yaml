@@ -3,6 +3,7 @@
 #   python train.py experiment=free_rotor_R1
 #   python -m mmtorchrl.ship outputs/experiment/free_rotor_R1/<time>/checkpoints/best.pt free_rotor_R1
 defaults:
+  - _base
   - override /motor: rotor
   - override /world: free_space
   - override /agent: td3   # TD3: transport 0.910 v_max vs 0.888 with DDPG (docs/RESULTS.md)
@@ -13,9 +14,3 @@ agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000
-train:
-  eval:
-    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/free_rotor_R1/${now:%Y-%m-%d_%H-%M-%S}

@@ -3,6 +3,7 @@
 #   python train.py experiment=free_rotor_R5
 #   python -m mmtorchrl.ship outputs/experiment/free_rotor_R5/<time>/checkpoints/best.pt free_rotor_R5
 defaults:
+  - _base
   - override /motor: rotor
   - override /world: free_space
   - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
@@ -12,9 +13,3 @@ agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000
-train:
-  eval:
-    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/free_rotor_R5/${now:%Y-%m-%d_%H-%M-%S}

@@ -3,6 +3,7 @@
 #   python train.py experiment=free_translator
 #   python -m mmtorchrl.ship outputs/experiment/free_translator/<time>/checkpoints/best.pt free_translator
 defaults:
+  - _base
   - override /motor: translator
   - override /world: free_space
   - override /task: navigation   # the localization-task run (same budget) did worse: transport 0.287 vs 0.302 v_max
@@ -13,6 +14,3 @@ collector:
 train:
   eval:
     every_frames: 50000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/free_translator/${now:%Y-%m-%d_%H-%M-%S}

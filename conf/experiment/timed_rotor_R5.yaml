@@ -3,6 +3,7 @@
 #   python train.py experiment=timed_rotor_R5
 #   python -m mmtorchrl.ship outputs/experiment/timed_rotor_R5/<time>/checkpoints/best.pt timed_rotor_R5
 defaults:
+  - _base
   - override /motor: rotor
   - override /world: free_space
   - override /task: timed_arrival
@@ -13,9 +14,3 @@ agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
 collector:
   total_frames: 600000
-train:
-  eval:
-    every_frames: 25000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/timed_rotor_R5/${now:%Y-%m-%d_%H-%M-%S}

@@ -3,6 +3,7 @@
 #   python train.py experiment=timed_translator
 #   python -m mmtorchrl.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator
 defaults:
+  - _base
   - override /motor: translator
   - override /world: free_space
   - override /task: timed_arrival
@@ -13,6 +14,3 @@ collector:
 train:
   eval:
     every_frames: 50000   # best.pt = best success, ties broken by mean arrival time
-hydra:
-  run:
-    dir: outputs/experiment/timed_translator/${now:%Y-%m-%d_%H-%M-%S}
