@@ -7,6 +7,7 @@ defaults:
   - override /motor: rotor
   - override /world: cross_channel
   - override /task: navigation
+  - override /agent: td3   # TD3: cross transport 0.770 v_max vs 0.729 with DDPG (docs/RESULTS.md)
 motor:
   R: 1.0
 agent:
