@@ -7,6 +7,7 @@ defaults:
   - override /motor: rotor
   - override /world: square_channel
   - override /task: navigation
+  - override /agent: td3   # TD3: square transport 0.562 v_max vs 0.265 with DDPG (docs/RESULTS.md)
 motor:
   R: 5.0
 agent:
