@@ -1,6 +1,6 @@
 # @package _global_
-# Shared by the channel recipes (square_*, cross_*; not a recipe itself). The translator recipes set
-# their own length, episode and curriculum values.
+# Shared by the channel recipes of full-control and rotors (not a recipe itself). The translator
+# channel recipes list _base instead: they keep the translator's 500-step episodes and curriculum.
 defaults:
   - _base
 agent:

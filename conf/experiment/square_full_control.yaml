@@ -10,4 +10,4 @@ defaults:
   - override /agent: td3   # TD3: square transport 0.741 v_max vs 0.681 with DDPG (docs/RESULTS.md)
 agent:
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
-                        # (square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
+                        # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)

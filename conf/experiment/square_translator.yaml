@@ -3,17 +3,13 @@
 #   python train.py experiment=square_translator
 #   python -m mmtorchrl.ship outputs/experiment/square_translator/<time>/checkpoints/best.pt square_translator
 defaults:
-  - _channel
+  - _base       # not _channel: the translator keeps its own 500-step episodes and curriculum
   - override /motor: translator
   - override /world: square_channel
   - override /task: navigation
 agent:
+  encoder: cnn_small    # as the other channel recipes (conf/experiment/_channel.yaml)
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
-                        # (square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
+                        # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
 collector:
   total_frames: 400000
-env:
-  max_steps: ${motor.max_steps}  # the translator's own 500 steps (SPEC), not the channel recipes' 200
-train:
-  curriculum:
-    T_d: null          # the translator's default (4000 episodes)
