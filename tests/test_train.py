@@ -218,3 +218,38 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
     assert runlog.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("agent", ["ddpg", "td3"])
+def test_foreach_soft_update_equals_torchrl_soft_update(agent):
+    """The trainer's one-call soft update leaves exactly the target parameters torchrl's SoftUpdate
+    does, step after step, for every target network of the loss."""
+    from torchrl.objectives import SoftUpdate
+
+    from mmtorchrl.agents.factories import ForeachSoftUpdate, make_actor_critic, make_loss, make_net_config
+    from mmtorchrl.factories import make_env
+
+    cfg = _cfg(f"agent={agent}")
+    env = make_env(cfg)
+    losses = []
+    for _ in range(2):
+        torch.manual_seed(0)
+        actor, critic = make_actor_critic(make_net_config(cfg, env), "cpu")
+        losses.append(make_loss(cfg, actor, critic, env.action_spec)[0])
+    ours, theirs = ForeachSoftUpdate(losses[0], tau=0.05), SoftUpdate(losses[1], tau=0.05)
+    targets = [k for k in losses[0].state_dict() if "target_" in k]
+    assert targets
+    g = torch.Generator().manual_seed(1)
+    for _ in range(4):
+        for p0, p1 in zip(losses[0].parameters(), losses[1].parameters()):
+            noise = torch.randn(p0.shape, generator=g)
+            with torch.no_grad():
+                p0.add_(noise)
+                p1.add_(noise)
+        before = {k: v.clone() for k, v in losses[0].state_dict().items() if k in targets}
+        ours.step()
+        theirs.step()
+        s0, s1 = losses[0].state_dict(), losses[1].state_dict()
+        for k in targets:
+            assert torch.equal(s0[k], s1[k]), k
+        assert any(not torch.equal(before[k], s0[k]) for k in targets)  # it moved

@@ -148,8 +148,29 @@ def replay_keys(net: NetConfig, demos: bool = False) -> list:
 # Loss and optimizers
 # --------------------------------------------------------------------
 
+class ForeachSoftUpdate(SoftUpdate):
+    """torchrl's `SoftUpdate` (target <- target + tau (source - target), `lerp_`) done by one
+    `torch._foreach_lerp_` over all parameters instead of torchrl's Python loop over a TensorDict of
+    them: bit-identical targets (tests/test_agents.py), about 1 ms less per update for the 256-256
+    MLP on this CPU. The Parameter objects are cached (their `.data` may move with `.to()`)."""
+
+    _pairs = None
+
+    def step(self) -> None:
+        if not self.initialized or self._pairs is None:
+            super().step()  # torchrl's checks and its first update
+            keys = list(self._sources.keys(True, True))
+            self._pairs = ([self._targets.get(("target_" + k[0], *k[1:])) for k in keys],
+                           [self._sources.get(k) for k in keys])
+            return
+        targets, sources = self._pairs
+        with torch.no_grad():
+            torch._foreach_lerp_(targets, sources, 1.0 - self.eps)
+
+
 def make_loss(cfg, actor, critic, action_spec):
-    """(loss_module, target_updater): DDPGLoss or TD3Loss with SoftUpdate(tau) (tau = paper's beta)."""
+    """(loss_module, target_updater): DDPGLoss or TD3Loss with a soft target update of tau (the
+    paper's beta; torchrl's eps = 1 - tau)."""
     a = cfg.agent
     if a.loss not in LOSSES:
         raise ConfigError(f"agent.loss: unknown loss {a.loss!r}; allowed: {', '.join(LOSSES)}")
@@ -163,15 +184,17 @@ def make_loss(cfg, actor, critic, action_spec):
                        loss_function=a.loss_function, delay_actor=True, delay_qvalue=True,
                        deactivate_vmap=True)
     loss.make_value_estimator(gamma=float(a.gamma))
-    return loss, SoftUpdate(loss, tau=float(a.tau))
+    return loss, ForeachSoftUpdate(loss, tau=float(a.tau))
 
 
 def make_optimizer(cfg, loss):
-    """(actor optimizer, critic optimizer): Adam with the paper's lr 2.5e-4 by default."""
+    """(actor optimizer, critic optimizer): Adam with the paper's lr 2.5e-4 by default; `foreach`
+    (one kernel call per step for all tensors; on the CPU bit-identical to torch's per-tensor default
+    and faster for these small nets, on CUDA torch's default anyway)."""
     a = cfg.agent
     actor_params = list(loss.actor_network_params.values(True, True))
     critic_td = loss.value_network_params if hasattr(loss, "value_network_params") else loss.qvalue_network_params
     critic_params = list(critic_td.values(True, True))
-    opt_actor = torch.optim.Adam(actor_params, lr=float(a.lr_actor))
-    opt_critic = torch.optim.Adam(critic_params, lr=float(a.lr_critic))
+    opt_actor = torch.optim.Adam(actor_params, lr=float(a.lr_actor), foreach=True)
+    opt_critic = torch.optim.Adam(critic_params, lr=float(a.lr_critic), foreach=True)
     return opt_actor, opt_critic
