@@ -4,9 +4,11 @@
     python benchmarks/vs_sb3.py                          # full-control, free space, noise on
     python benchmarks/vs_sb3.py --max-frames 600000 --max-minutes 30 --eval-every 25600
     python benchmarks/vs_sb3.py -- agent.batch_size=256   # Hydra overrides after --, applied to both
+    python benchmarks/vs_sb3.py --task square --eval-every 12800 --max-minutes 15   # square channel, cnn_small
 
 Both learners read their hyperparameters from ONE composed Hydra config (conf/): batch size, learning
-rate, gamma, tau, network widths (free space: MLP on the local-frame target, agent.mlp_hidden),
+rate, gamma, tau, network widths (free space: MLP on the local-frame target, agent.mlp_hidden; channel:
+the same MLP on the target and mmtorchrl's cnn_small features of the sensor crop),
 OU noise (sigma, theta, dt, linear annealing of its scale), parallel motors (env.num_envs), updates per
 collected frame (collector.updates_per_batch / frames_per_batch), warm-up, HER ratio and strategy
 ("future", n_sampled_goal = her_ratio / (1 - her_ratio)), replay capacity in real transitions and
@@ -47,7 +49,13 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-TASK = ["motor=full_control", "world=free_space", "task=navigation", "env.brownian=true"]
+TASKS = {  # --task: what both learners train on
+    # full-control, free space, navigation, noise on: MLP on the local-frame target
+    "free": ["motor=full_control", "world=free_space", "task=navigation", "env.brownian=true"],
+    # the shipped square-channel recipe (cnn_small encoder on the sensor crop, 200-step episodes, its
+    # curriculum and preact_l2) with DDPG instead of its TD3, like the free-space comparison
+    "square": ["experiment=square_full_control", "agent=ddpg", "env.brownian=true"],
+}
 LEVELS = (0.90, 0.95)
 
 
@@ -161,8 +169,11 @@ class Side:
 def compose_config(args):
     from hydra import compose, initialize_config_dir
 
+    task = getattr(args, "task", "free")
+    if task not in TASKS:
+        raise SystemExit(f"--task: unknown task {task!r}; allowed: {', '.join(TASKS)}")
     with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base=None):
-        cfg = compose("config", overrides=TASK + list(args.overrides))
+        cfg = compose("config", overrides=TASKS[task] + list(args.overrides))
     cfg.collector.total_frames = int(args.max_frames)
     cfg.train.eval.every_frames = int(args.eval_every)
     if args.eval_episodes:
@@ -248,24 +259,36 @@ def sb3_learner(cfg, side: Side, seed: int):
     from stable_baselines3.common.vec_env import DummyVecEnv
     from stable_baselines3.her import HerReplayBuffer
 
+    from mmtorchrl.agents.networks import SmallConvEncoder
     from mmtorchrl.envs.gym import goal_conditioned_target, goal_observation, make_gym_env
 
     a, col, rp = cfg.agent, cfg.collector, cfg.replay
     n_envs = int(cfg.env.num_envs)
     motor = cfg.motor.name
-    if a.encoder not in ("auto", "mlp"):
-        raise SystemExit("vs_sb3: free-space comparison uses the MLP encoder (agent.encoder=auto or mlp)")
+    channel = cfg.world.name != "free_space"
+    encoder = {"auto": "cnn_small" if channel else "mlp"}.get(a.encoder, a.encoder)
+    if encoder != ("cnn_small" if channel else "mlp") or cfg.task.name == "timed_arrival":
+        raise SystemExit("vs_sb3: compares navigation with the MLP encoder in free space and the cnn_small "
+                         f"encoder in channels; got agent.encoder={a.encoder}, task={cfg.task.name}")
+    W = int(cfg.env.sensor_size)
 
     class LocalTarget(BaseFeaturesExtractor):
-        """(heading, achieved goal, desired goal) -> local-frame target / target_range: mmtorchrl's input."""
+        """(heading, achieved goal, desired goal) -> local-frame target / target_range: mmtorchrl's input.
+        In a channel also the sensor crop (the observation's last W*W values) through mmtorchrl's own
+        cnn_small encoder (a fresh copy per network, as mmtorchrl's actor and critic have theirs)."""
 
         def __init__(self, observation_space: gymnasium.spaces.Dict, target_range: float = 30.0):
-            super().__init__(observation_space, features_dim=2)
-            self.target_range = target_range
+            conv = SmallConvEncoder(W) if channel else None
+            super().__init__(observation_space, features_dim=2 + (conv.out_features if channel else 0))
+            self.target_range, self.conv = target_range, conv
 
         def forward(self, obs):
-            return goal_conditioned_target(obs["observation"], obs["achieved_goal"], obs["desired_goal"],
-                                           self.target_range)
+            target = goal_conditioned_target(obs["observation"], obs["achieved_goal"], obs["desired_goal"],
+                                             self.target_range)
+            if self.conv is None:
+                return target
+            sensor = obs["observation"][..., -W * W:].reshape(-1, 1, W, W)
+            return torch.cat([target, self.conv(sensor)], -1)
 
     lo, hi = np.array(ACTION_LOW[motor]), np.array(ACTION_HIGH[motor])
 
@@ -403,6 +426,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--eval-episodes", type=int, default=0, help="size of the fixed evaluation set (0 = config)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads (both learners)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--task", choices=sorted(TASKS), default="free",
+                    help="free: full-control in free space (MLP); square: the square-channel recipe with DDPG (cnn_small)")
     ap.add_argument("--first", choices=["mmtorchrl", "sb3"], default="mmtorchrl", help="who takes the first turn")
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for both learners (after --)")
@@ -412,6 +437,7 @@ def main(argv=None) -> dict:
     cfg.env.seed = args.seed
     print(f"task: {cfg.motor.name} {cfg.world.name} {cfg.task.name}, lam={cfg.env.lam}, num_envs={cfg.env.num_envs}, "
           f"batch={cfg.agent.batch_size}, lr={cfg.agent.lr_actor}, gamma={cfg.agent.gamma}, tau={cfg.agent.tau}, "
+          f"encoder={cfg.agent.encoder}, max_steps={cfg.env.max_steps}, preact_l2={cfg.agent.preact_l2}, "
           f"hidden={list(cfg.agent.mlp_hidden)}, updates/batch={cfg.collector.updates_per_batch}/"
           f"{cfg.collector.frames_per_batch} frames, her_ratio={cfg.replay.her_ratio}, threads={args.threads}",
           flush=True)

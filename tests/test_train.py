@@ -253,3 +253,21 @@ def test_foreach_soft_update_equals_torchrl_soft_update(agent):
         for k in targets:
             assert torch.equal(s0[k], s1[k]), k
         assert any(not torch.equal(before[k], s0[k]) for k in targets)  # it moved
+
+
+@pytest.mark.parametrize("agent", ["ddpg", "td3"])
+def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
+    """The pre-activation the penalty uses is the one of the loss's actor forward on the sampled batch:
+    exactly one forward with a graph is recorded, equal to a fresh pre-activation of that batch."""
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(_cfg(f"agent={agent}", "collector.total_frames=128", "train.eval.num_episodes=0"),
+                 run_dir=tmp_path)
+    tr.run()
+    batch = tr.replay.sample()
+    with tr.actor.module.recording_pre_activation() as pres:
+        tr.loss(batch)
+    assert len(pres) == 1 and pres[0].requires_grad
+    fresh = tr.actor.module.pre_activation(*[batch.get(k) for k in tr.net.in_keys])
+    assert torch.allclose(pres[0], fresh, atol=1e-6)
+    assert not hasattr(tr.actor.module, "_recorded")  # nothing kept after the block

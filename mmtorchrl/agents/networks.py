@@ -14,6 +14,7 @@ mode the module is in.
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import asdict, dataclass, field
 
 import torch
@@ -174,8 +175,22 @@ class Actor(nn.Module):
         sensor, time = _split_rest(self.cfg, rest)
         return self.body.features(target, sensor, time)
 
+    @contextlib.contextmanager
+    def recording_pre_activation(self):
+        """Within the block, every forward that builds a graph (the loss's actor term; not the no-grad
+        target network or collection) appends its pre-activation to the yielded list, so the trainer's
+        `agent.preact_l2` penalty reuses it instead of running the actor a second time."""
+        self._recorded = []
+        try:
+            yield self._recorded
+        finally:
+            del self._recorded
+
     def forward(self, target, *rest):
         out = self.pre_activation(target, *rest)
+        recorded = self.__dict__.get("_recorded")
+        if recorded is not None and out.requires_grad:
+            recorded.append(out)
         if self.cfg.motor == "full_control":
             return torch.cat([torch.tanh(out[..., :1]), torch.sigmoid(out[..., 1:])], -1)
         if self.cfg.motor == "rotor":

@@ -164,7 +164,8 @@ class Trainer:
         t_sample = time.perf_counter() - t0
         self.loss.train()
         with torch.autocast(torch.device(self.device).type, dtype=torch.bfloat16,
-                            enabled=bool(self.cfg.agent.get("bf16", False))):
+                            enabled=bool(self.cfg.agent.get("bf16", False))), \
+                self.actor.module.recording_pre_activation() as pre_activations:
             out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
         value_loss = out["loss_qvalue"] if td3 else out["loss_value"]
@@ -179,7 +180,9 @@ class Trainer:
             coef = float(self.cfg.agent.preact_l2)
             if coef:
                 # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
-                pre = self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys])
+                # the loss's own actor forward on this batch (one, with grad); recomputed if not exactly one
+                pre = (pre_activations[0] if len(pre_activations) == 1
+                       else self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys]))
                 total = total + coef * pre.pow(2).mean()
             bc = self._bc_loss(batch)
             if bc is not None:
