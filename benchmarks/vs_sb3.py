@@ -17,7 +17,9 @@ for both). SB3 runs its own DDPG + HerReplayBuffer, unchanged, on the gymnasium 
 (mmtorchrl.envs.gym, one MotorEnv per SB3 env in a DummyVecEnv, the usual SB3 set-up); a features
 extractor recomputes the local target from (heading, achieved goal, desired goal), so both
 networks see the same two inputs and the relabelled goals stay exact. What SB3 cannot match:
-prioritized replay (mmtorchrl's default; SB3 has none) and one learning rate for actor and critic.
+prioritized replay (mmtorchrl's default; SB3 has none), one learning rate for actor and critic and,
+unless --sb3-preact, the actor's pre-activation penalty (agent.preact_l2; with the flag, PreactPenalty
+adds its gradient to SB3's actor loss, on SB3's pre-tanh outputs).
 
 Evaluation: the same FixedEvalSet (mmtorchrl.agents.evaluation: starts and targets drawn once from
 train.eval.seed at up to the curriculum's final distance, its Brownian noise reseeded every time),
@@ -250,7 +252,34 @@ def mmtorchrl_learner(cfg, side: Side, run_dir: str):
 
 # ==== Stable-Baselines3 ===========================================================================
 
-def sb3_learner(cfg, side: Side, seed: int):
+class _PreactPenaltyGrad(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, pre, coef):
+        ctx.save_for_backward(pre)
+        ctx.coef = coef
+        return pre.view_as(pre)
+
+    @staticmethod
+    def backward(ctx, grad):
+        (pre,) = ctx.saved_tensors
+        return grad + (2.0 * ctx.coef / pre.numel()) * pre, None
+
+
+class PreactPenalty(torch.nn.Module):
+    """Identity whose backward adds the gradient of coef * mean(pre ** 2): put before SB3's final
+    Tanh, it gives SB3's actor loss mmtorchrl's `agent.preact_l2` term without touching SB3's train()
+    (only the actor loss back-propagates through the online actor; collection and targets run
+    without grad)."""
+
+    def __init__(self, coef: float):
+        super().__init__()
+        self.coef = coef
+
+    def forward(self, pre):
+        return _PreactPenaltyGrad.apply(pre, self.coef) if torch.is_grad_enabled() else pre
+
+
+def sb3_learner(cfg, side: Side, seed: int, sb3_preact: bool = False):
     import gymnasium
     from stable_baselines3 import DDPG
     from stable_baselines3.common.callbacks import BaseCallback
@@ -335,6 +364,9 @@ def sb3_learner(cfg, side: Side, seed: int):
                            features_extractor_kwargs=dict(target_range=30.0)),
         seed=seed, device="cpu", verbose=0,
     )
+    if sb3_preact and float(a.preact_l2):
+        for net in (model.actor, model.actor_target):  # create_mlp(..., squash_output=True) ends in Tanh
+            net.mu = torch.nn.Sequential(*net.mu[:-1], PreactPenalty(float(a.preact_l2)), net.mu[-1])
     motor_envs = [e.motor_env for e in venv.envs]
     curriculum = make_curriculum(cfg, motor_envs[0])
     for e in motor_envs:
@@ -429,6 +461,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--task", choices=sorted(TASKS), default="free",
                     help="free: full-control in free space (MLP); square: the square-channel recipe with DDPG (cnn_small)")
     ap.add_argument("--first", choices=["mmtorchrl", "sb3"], default="mmtorchrl", help="who takes the first turn")
+    ap.add_argument("--sb3-preact", action="store_true",
+                    help="give SB3's actor loss mmtorchrl's agent.preact_l2 penalty (PreactPenalty before its Tanh)")
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for both learners (after --)")
     args = ap.parse_args(argv)
@@ -447,7 +481,7 @@ def main(argv=None) -> dict:
     sides = {k: Side(k, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log) for k in order}
     with tempfile.TemporaryDirectory() as run_dir:
         bodies = {"mmtorchrl": mmtorchrl_learner(cfg, sides["mmtorchrl"], run_dir),
-                  "sb3": sb3_learner(cfg, sides["sb3"], args.seed)}
+                  "sb3": sb3_learner(cfg, sides["sb3"], args.seed, args.sb3_preact)}
         threads = [threading.Thread(target=sides[k].run, args=(bodies[k], args.threads), name=k) for k in order]
         for t in threads:
             t.start()

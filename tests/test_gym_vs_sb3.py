@@ -57,3 +57,18 @@ def test_baton_alternates_and_survives_a_finished_learner():
     assert baton.turn == "b"  # alone now: keeps the turn
     baton.finish("b")
     assert baton.turn is None
+
+
+def test_sb3_preact_penalty_adds_exactly_the_penalty_gradient():
+    import torch
+
+    vs = _module()
+    x = torch.randn(8, 2, generator=torch.Generator().manual_seed(0), requires_grad=True)
+    out = vs.PreactPenalty(0.3)(x)
+    assert torch.equal(out, x)
+    torch.tanh(out).sum().backward()
+    ours, x.grad = x.grad.clone(), None
+    (torch.tanh(x).sum() + 0.3 * x.pow(2).mean()).backward()
+    assert torch.allclose(ours, x.grad)
+    with torch.no_grad():
+        assert torch.equal(vs.PreactPenalty(0.3)(x), x)
