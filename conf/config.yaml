@@ -46,6 +46,8 @@ resume: null              # path to a checkpoint (or its run dir) to continue tr
 hydra:
   run:                    # one run: outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>
     dir: outputs/${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:                  # -m: outputs/multirun/<time>/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>
+  sweep:                  # -m: outputs/multirun/<time>/<job>_<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}
+    # the job number keeps runs apart when the sweep varies something the name does not show
+    # (replay.her_ratio=0.8,0.9): without it they would share one folder and overwrite each other
+    subdir: ${hydra.job.num}_${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}

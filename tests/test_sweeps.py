@@ -50,8 +50,8 @@ def test_joblib_multirun_motor_R_lambda(tmp_path):
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     runs = sorted(p.name for p in sweep.iterdir() if p.is_dir() and not p.name.startswith("."))
-    assert runs == ["full_control_R1_lam0.194_free_space_navigation_seed0",
-                    "full_control_R3_lam0.194_free_space_navigation_seed0"]
+    assert runs == ["0_full_control_R1_lam0.194_free_space_navigation_seed0",
+                    "1_full_control_R3_lam0.194_free_space_navigation_seed0"]
     for r in runs:
         assert (sweep / r / "checkpoints" / "last.pt").is_file()
         assert "motor.R=" in (sweep / r / ".hydra" / "overrides.yaml").read_text()

@@ -271,3 +271,26 @@ def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
     fresh = tr.actor.module.pre_activation(*[batch.get(k) for k in tr.net.in_keys])
     assert torch.allclose(pres[0], fresh, atol=1e-6)
     assert not hasattr(tr.actor.module, "_recorded")  # nothing kept after the block
+
+
+def test_runlog_groups_sweep_jobs_by_their_overrides_not_their_names(tmp_path):
+    """Jobs whose folder names are equal but for the job number (a swept value the name does not
+    show) are averaged per swept value, over seeds only."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from mmtorchrl.agents import runlog
+
+    jobs = [("0.8", 0, [0.2]), ("0.8", 1, [0.4]), ("0.9", 0, [0.6]), ("0.9", 1, [1.0])]
+    for num, (her, seed, vals) in enumerate(jobs):
+        d = tmp_path / f"{num}_full_control_R1_lamNone_free_space_navigation_seed{seed}"
+        w = SummaryWriter(str(d / "tb"))
+        w.add_scalar("eval/success_rate", vals[0], 100)
+        w.close()
+        (d / ".hydra").mkdir()
+        (d / ".hydra" / "overrides.yaml").write_text(
+            f"- train.threads=1\n- replay.her_ratio={her}\n- env.seed={seed}\n")
+    table = runlog.sweep_table(tmp_path).splitlines()
+    base = "full_control_R1_lamNone_free_space_navigation_seed*"
+    assert f"| {base} [replay.her_ratio=0.8] (mean of 2) | 0.30 |" in table
+    assert f"| {base} [replay.her_ratio=0.9] (mean of 2) | 0.80 |" in table
+    assert sum("mean of" in r for r in table) == 2

@@ -43,10 +43,44 @@ def first_reaching(history: list[dict], success: float) -> dict | None:
     return next((h for h in history if h["success_rate"] >= success), None)
 
 
+def _job_overrides(run: Path) -> list[str] | None:
+    """The command-line overrides Hydra recorded for a sweep job (`.hydra/overrides.yaml`), or None."""
+    import yaml
+
+    f = run / ".hydra" / "overrides.yaml"
+    if not f.is_file():
+        return None
+    return [str(o) for o in (yaml.safe_load(f.read_text()) or [])]
+
+
+def _seed_groups(runs: list[Path]) -> dict[str, list[str]]:
+    """{label: run names} of runs that differ only in their seed. Sweep jobs are grouped by their
+    recorded overrides without `env.seed=...` and labelled by the name (job number dropped, seed
+    as `seed*`) and the swept overrides; folders without overrides by name (`...seed<k>`)."""
+    over = {d.name: _job_overrides(d) for d in runs}
+    values: dict[str, set] = {}
+    for o in filter(None, over.values()):
+        for item in o:
+            k, _, v = item.partition("=")
+            values.setdefault(k, set()).add(v)
+    swept = {k for k, v in values.items() if len(v) > 1 and k not in ("env.seed", "+env.seed")}
+    groups: dict[str, list[str]] = {}
+    for name, o in over.items():
+        m = re.fullmatch(r"(?:\d+_)?(.*seed)\d+", name)
+        if o is None and m is None:
+            continue
+        base = (m.group(1) if m else name) + "*"
+        if o is not None:
+            tags = sorted(item for item in o if item.partition("=")[0] in swept)
+            base += f" [{' '.join(tags)}]" if tags else ""
+        groups.setdefault(base, []).append(name)
+    return groups
+
+
 def sweep_table(sweep_dir) -> str:
     """Markdown table of a multirun: one row per run folder (sorted by name) with its evaluation
-    success at every evaluated frame count, then, for runs whose names differ only in a trailing
-    `seed<k>`, the mean over those seeds ("<name>seed*", with the number of seeds)."""
+    success at every evaluated frame count, then, for runs that differ only in their seed, the mean
+    over those seeds ("<name>seed* [swept overrides]", with the number of seeds)."""
     runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
     if not runs:
         raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
@@ -55,15 +89,11 @@ def sweep_table(sweep_dir) -> str:
     cell = lambda v: "–" if v is None else f"{v:.2f}"  # noqa: E731
     lines = ["| run | " + " | ".join(f"{f}" for f in frames) + " |", "|---" * (len(frames) + 1) + "|"]
     lines += [f"| {name} | " + " | ".join(cell(h.get(f)) for f in frames) + " |" for name, h in hists.items()]
-    groups: dict[str, list[dict]] = {}
-    for name, h in hists.items():
-        m = re.fullmatch(r"(.*seed)\d+", name)
-        if m:
-            groups.setdefault(m.group(1), []).append(h)
-    for g, hs in groups.items():
-        if len(hs) > 1:
+    for label, names in _seed_groups(runs).items():
+        if len(names) > 1:
+            hs = [hists[n] for n in names]
             vals = [[h[f] for h in hs if f in h] for f in frames]
-            lines.append(f"| {g}* (mean of {len(hs)}) | " +
+            lines.append(f"| {label} (mean of {len(hs)}) | " +
                          " | ".join(cell(sum(v) / len(v) if len(v) == len(hs) else None) for v in vals) + " |")
     return "\n".join(lines)
 
