@@ -26,9 +26,11 @@ train.eval.seed at up to the curriculum's final distance, its Brownian noise res
 the deterministic policy, success = arrival within max_steps. Each learner is evaluated every
 --eval-every frames; evaluation time is not counted in its wall-clock.
 
-Alternation: the two learners run in one process, in two threads that hand a baton to each other
-at every evaluation point, so they take turns on the machine in chunks of --eval-every frames and
-see the same load (this machine is shared). Each learner's clock runs only while it holds the baton.
+Alternation: the two learners run in two processes (so each has its own global torch, numpy and
+Python random generators: SB3 draws from the global ones, and in one process the two learners'
+draws would interleave) that hand a baton to each other at every evaluation point, so they take
+turns on the machine in chunks of --eval-every frames and see the same load (this machine is
+shared). Each learner's clock runs only while it holds the baton.
 A learner stops at 95% evaluation success, at --max-frames or after --max-minutes of its own time.
 """
 from __future__ import annotations
@@ -39,7 +41,7 @@ import math
 import os
 import sys
 import tempfile
-import threading
+import multiprocessing
 import time
 import traceback
 
@@ -64,37 +66,47 @@ LEVELS = (0.90, 0.95)
 # ==== taking turns ================================================================================
 
 class Baton:
-    """Two (or more) learners take turns; a finished learner drops out."""
+    """Two (or more) learners, each in its own process, take turns; a finished learner drops out.
+    The turn and the set of live learners sit in shared memory under one multiprocessing
+    Condition (pickled into the worker processes)."""
 
-    def __init__(self, order):
-        self.cond = threading.Condition()
+    def __init__(self, order, ctx=None):
+        ctx = ctx or multiprocessing.get_context("spawn")
         self.order = list(order)
-        self.alive = list(order)
-        self.turn = self.order[0]
+        self.cond = ctx.Condition()
+        self._turn = ctx.Value("i", 0, lock=False)  # index into order; -1 = nobody left
+        self._alive = ctx.Array("b", [1] * len(self.order), lock=False)
+
+    @property
+    def turn(self):
+        return None if self._turn.value < 0 else self.order[self._turn.value]
+
+    @property
+    def alive(self):
+        return [n for n, a in zip(self.order, self._alive) if a]
 
     def wait(self, name):
         with self.cond:
             self.cond.wait_for(lambda: self.turn == name)
 
-    def _next(self, name):
+    def _next(self, name) -> int:
         i = self.order.index(name)
         for k in range(1, len(self.order) + 1):
-            cand = self.order[(i + k) % len(self.order)]
-            if cand in self.alive:
-                return cand
-        return None
+            j = (i + k) % len(self.order)
+            if self._alive[j]:
+                return j
+        return -1
 
     def pass_on(self, name):
         with self.cond:
-            self.turn = self._next(name)
+            self._turn.value = self._next(name)
             self.cond.notify_all()
 
     def finish(self, name):
         with self.cond:
-            if name in self.alive:
-                self.alive.remove(name)
+            self._alive[self.order.index(name)] = 0
             if self.turn == name:
-                self.turn = self._next(name)
+                self._turn.value = self._next(name)
             self.cond.notify_all()
 
 
@@ -450,6 +462,79 @@ def report(results: dict, log=print):
             log(f"{k} FAILED: {r['error']}")
 
 
+def _learner_process(name: str, cfg, args, baton: Baton, queue):
+    """Worker process: build one learner, run it in turns, report its summary on the queue."""
+    torch.set_num_threads(args.threads)
+    log = lambda msg: print(msg, flush=True)  # noqa: E731
+    side = Side(name, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log)
+    res = None
+    try:
+        with tempfile.TemporaryDirectory() as run_dir:
+            body = (mmtorchrl_learner(cfg, side, run_dir) if name == "mmtorchrl"
+                    else sb3_learner(cfg, side, args.seed, args.sb3_preact))
+            side.run(body, args.threads)
+        res = {**side.summary(), "updates": side.updates(), "update_s": side.update_seconds()}
+    except Exception as e:  # failed before its first turn: report it, let the other learner go on
+        traceback.print_exc()
+        baton.finish(name)
+        res = {**side.summary(), "updates": 0, "update_s": 0.0, "error": f"{type(e).__name__}: {e}"}
+    finally:
+        queue.put((name, res))
+
+
+def run_pair(cfg, args) -> dict:
+    """One mmtorchrl-vs-SB3 run at args.seed: the two learners in two processes, taking turns."""
+    cfg = cfg.copy()
+    cfg.env.seed = args.seed
+    order = [args.first, "sb3" if args.first == "mmtorchrl" else "mmtorchrl"]
+    ctx = multiprocessing.get_context("spawn")
+    baton = Baton(order, ctx)
+    queue = ctx.Queue()
+    # spawned workers get this sys.path and import this file by its module name
+    here = os.path.dirname(os.path.abspath(__file__))
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    procs = [ctx.Process(target=_learner_process, args=(k, cfg, args, baton, queue), name=k) for k in order]
+    for p in procs:
+        p.start()
+    results = {}
+    while len(results) < len(procs):
+        try:
+            name, res = queue.get(timeout=30)
+            results[name] = res
+        except Exception:  # queue.Empty: a worker that died without reporting (killed, segfault)
+            for p, k in zip(procs, order):
+                if not p.is_alive() and k not in results:
+                    results[k] = {**Side(k, baton, None, 0, 0).summary(), "updates": 0, "update_s": 0.0,
+                                  "error": f"worker exited with code {p.exitcode} without a result"}
+                    baton.finish(k)
+    for p in procs:
+        p.join()
+    return results
+
+
+def seeds_report(per_seed: dict, log=print):
+    """One row per seed (wall-clock and frames to 95%, ratio) and the median ratio over seeds; a
+    learner that never reached 95% counts as its whole run (a lower bound on its time)."""
+    log("")
+    log(f"{'seed':>4s} {'mmtorchrl s':>12s} {'frames':>8s} {'SB3 s':>9s} {'frames':>8s} {'SB3 / mmtorchrl':>16s}")
+    ratios = []
+    for seed, r in per_seed.items():
+        m, s = r["mmtorchrl"], r["sb3"]
+        tm, ts = m["wall_s_to_95"], s["wall_s_to_95"]
+        fm, fs = m["frames_to_95"], s["frames_to_95"]
+        lo = "" if ts is not None else ">"  # SB3 never got there: at least its whole run
+        ratio = ((ts if ts is not None else s["wall_s"]) / tm) if tm else None
+        if ratio is not None:
+            ratios.append(ratio)
+        fmt = lambda v: "never" if v is None else f"{v:.1f}"  # noqa: E731
+        log(f"{seed:>4} {fmt(tm):>12s} {str(fm or 'never'):>8s} {fmt(ts):>9s} {str(fs or 'never'):>8s} "
+            f"{(lo + f'{ratio:.2f}x') if ratio is not None else '-':>16s}")
+    if ratios:
+        log(f"median SB3 / mmtorchrl wall-clock to 95% over {len(ratios)} seeds: {float(np.median(ratios)):.2f}x "
+            f"(min {min(ratios):.2f}x, max {max(ratios):.2f}x)")
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--max-frames", type=int, default=300_000, help="frame budget per learner")
@@ -458,6 +543,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--eval-episodes", type=int, default=0, help="size of the fixed evaluation set (0 = config)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads (both learners)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=None,
+                    help="run once per seed (one after the other) and print the median ratio; overrides --seed")
     ap.add_argument("--task", choices=sorted(TASKS), default="free",
                     help="free: full-control in free space (MLP); square: the square-channel recipe with DDPG (cnn_small)")
     ap.add_argument("--first", choices=["mmtorchrl", "sb3"], default="mmtorchrl", help="who takes the first turn")
@@ -467,34 +554,29 @@ def main(argv=None) -> dict:
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for both learners (after --)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
+    args.seeds = args.seeds or [args.seed]
     cfg = compose_config(args)
-    cfg.env.seed = args.seed
+    log = lambda msg: print(msg, flush=True)  # noqa: E731
     print(f"task: {cfg.motor.name} {cfg.world.name} {cfg.task.name}, lam={cfg.env.lam}, num_envs={cfg.env.num_envs}, "
           f"batch={cfg.agent.batch_size}, lr={cfg.agent.lr_actor}, gamma={cfg.agent.gamma}, tau={cfg.agent.tau}, "
           f"encoder={cfg.agent.encoder}, max_steps={cfg.env.max_steps}, preact_l2={cfg.agent.preact_l2}, "
           f"hidden={list(cfg.agent.mlp_hidden)}, updates/batch={cfg.collector.updates_per_batch}/"
           f"{cfg.collector.frames_per_batch} frames, her_ratio={cfg.replay.her_ratio}, threads={args.threads}",
           flush=True)
-    order = [args.first, "sb3" if args.first == "mmtorchrl" else "mmtorchrl"]
-    baton = Baton(order)
-    log = lambda msg: print(msg, flush=True)  # noqa: E731
-    sides = {k: Side(k, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log) for k in order}
-    with tempfile.TemporaryDirectory() as run_dir:
-        bodies = {"mmtorchrl": mmtorchrl_learner(cfg, sides["mmtorchrl"], run_dir),
-                  "sb3": sb3_learner(cfg, sides["sb3"], args.seed, args.sb3_preact)}
-        threads = [threading.Thread(target=sides[k].run, args=(bodies[k], args.threads), name=k) for k in order]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    results = {k: {**sides[k].summary(), "updates": sides[k].updates(), "update_s": sides[k].update_seconds()}
-               for k in ("mmtorchrl", "sb3")}
-    results["config"] = dict(args=vars(args), machine=f"{os.cpu_count()} CPUs, torch {torch.__version__}")
-    report(results, log)
+    results = {}
+    for seed in args.seeds:
+        print(f"== seed {seed} ==", flush=True)
+        args.seed = seed
+        results[seed] = run_pair(cfg, args)
+        report(results[seed], log)
+    if len(args.seeds) > 1:
+        seeds_report(results, log)
+    out = results[args.seeds[0]] if len(args.seeds) == 1 else {"per_seed": results}
+    out["config"] = dict(args=vars(args), machine=f"{os.cpu_count()} CPUs, torch {torch.__version__}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(results, f, indent=1, default=str)
-    return results
+            json.dump(out, f, indent=1, default=str)
+    return out
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """benchmarks/vs_sb3.py end to end at toy size: both learners train in turns on the same task and
 are scored on the same fixed evaluation set."""
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,8 +11,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _module():
+    """benchmarks/vs_sb3.py as module `vs_sb3` (registered, so its worker processes can unpickle it)."""
+    if "vs_sb3" in sys.modules:
+        return sys.modules["vs_sb3"]
     spec = importlib.util.spec_from_file_location("vs_sb3", ROOT / "benchmarks" / "vs_sb3.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["vs_sb3"] = mod
     spec.loader.exec_module(mod)
     return mod
 
@@ -72,3 +77,18 @@ def test_sb3_preact_penalty_adds_exactly_the_penalty_gradient():
     assert torch.allclose(ours, x.grad)
     with torch.no_grad():
         assert torch.equal(vs.PreactPenalty(0.3)(x), x)
+
+
+def test_seeds_report_median_ratio_counts_a_learner_that_never_arrived_as_its_whole_run():
+    vs = _module()
+
+    def side(t95, wall):
+        return {"wall_s_to_95": t95, "frames_to_95": 100 if t95 else None, "wall_s": wall}
+
+    per_seed = {0: {"mmtorchrl": side(2.0, 2.0), "sb3": side(6.0, 6.0)},
+                1: {"mmtorchrl": side(4.0, 4.0), "sb3": side(None, 40.0)},   # SB3 never: >= 10x
+                2: {"mmtorchrl": side(5.0, 5.0), "sb3": side(5.0, 5.0)}}
+    lines = []
+    vs.seeds_report(per_seed, lines.append)
+    assert any(line.strip().endswith(">10.00x") for line in lines)
+    assert lines[-1].startswith("median SB3 / mmtorchrl wall-clock to 95% over 3 seeds: 3.00x")
