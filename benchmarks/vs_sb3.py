@@ -51,6 +51,7 @@ import torch
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW  # noqa: E402
+from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 TASKS = {  # --task: what both learners train on
@@ -162,8 +163,8 @@ class Side:
         return out
 
     def run(self, body, threads: int):
-        """Thread target: wait for the first turn, run the learner, always drop out at the end."""
-        torch.set_num_threads(threads)  # OpenMP thread counts are per calling thread
+        """Wait for the first turn, run the learner, always drop out at the end."""
+        set_num_threads(threads)  # torch's and numba's pools (the channel kernels): same for both learners
         try:
             self.resume()
             body()
@@ -464,7 +465,7 @@ def report(results: dict, log=print):
 
 def _learner_process(name: str, cfg, args, baton: Baton, queue):
     """Worker process: build one learner, run it in turns, report its summary on the queue."""
-    torch.set_num_threads(args.threads)
+    set_num_threads(args.threads)  # before building: SB3's gym envs run mmtorchrl's numba kernels too
     log = lambda msg: print(msg, flush=True)  # noqa: E731
     side = Side(name, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log)
     res = None
