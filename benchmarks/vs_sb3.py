@@ -62,6 +62,8 @@ TASKS = {  # --task: what both learners train on
     "square": ["experiment=square_full_control", "agent=ddpg", "env.brownian=true"],
 }
 LEVELS = (0.90, 0.95)
+# success rates are float32 means (95 of 100 episodes is 0.949999988): compare with this slack
+SLACK = 1e-6
 
 
 # ==== taking turns ================================================================================
@@ -145,7 +147,7 @@ class Side:
         self.evals.append(rec)
         self.log(f"[{self.name:9s}] frames {frames:8d}  wall {self.elapsed:7.1f} s  "
                  f"eval success {res['success_rate']:.2f}  arrival {res['mean_arrival_time']:.2f} tau")
-        if res["success_rate"] >= LEVELS[-1] or frames >= self.max_frames or self.elapsed >= self.max_seconds:
+        if res["success_rate"] >= LEVELS[-1] - SLACK or frames >= self.max_frames or self.elapsed >= self.max_seconds:
             raise StopLearner
         self.baton.pass_on(self.name)
         self.resume()
@@ -154,7 +156,7 @@ class Side:
     def summary(self) -> dict:
         out = {"evals": self.evals, "error": self.error}
         for lvl in LEVELS:
-            hit = next((e for e in self.evals if e["success_rate"] >= lvl), None)
+            hit = next((e for e in self.evals if e["success_rate"] >= lvl - SLACK), None)
             out[f"frames_to_{int(lvl * 100)}"] = hit["frames"] if hit else None
             out[f"wall_s_to_{int(lvl * 100)}"] = hit["wall_s"] if hit else None
         out["best_success"] = max((e["success_rate"] for e in self.evals), default=float("nan"))

@@ -92,3 +92,16 @@ def test_seeds_report_median_ratio_counts_a_learner_that_never_arrived_as_its_wh
     vs.seeds_report(per_seed, lines.append)
     assert any(line.strip().endswith(">10.00x") for line in lines)
     assert lines[-1].startswith("median SB3 / mmtorchrl wall-clock to 95% over 3 seeds: 3.00x")
+
+
+def test_95_of_100_counts_as_95_percent():
+    """Success rates logged through float32 (TensorBoard) read 0.949999988 for 95/100: still 95%."""
+    import numpy as np
+
+    vs = _module()
+    side = vs.Side("x", vs.Baton(["x"]), None, 10, 10.0)
+    side.evals = [{"frames": 10, "wall_s": 1.0, "success_rate": float(np.float32(0.95))}]
+    assert side.summary()["frames_to_95"] == 10
+    from mmtorchrl.agents.runlog import first_reaching
+
+    assert first_reaching([{"success_rate": float(np.float32(0.9))}], 0.9) is not None

@@ -54,7 +54,7 @@ class FixedEvalSet:
         if not terminates:
             success = r > 0  # localization: within the threshold at the last step
         dist = (td.get("pose")[:, :2] - self.goal).norm(dim=-1)
-        out = {"success_rate": success.float().mean().item(), "return": ret.mean().item(),
+        out = {"success_rate": int(success.sum()) / success.numel(), "return": ret.mean().item(),  # exact k / n
                "final_distance": dist.mean().item()}
         ok = ~torch.isnan(arrival)
         out["mean_arrival_time"] = arrival[ok].mean().item() if ok.any() else float("nan")

@@ -39,8 +39,9 @@ def eval_history(run_dir) -> list[dict]:
 
 
 def first_reaching(history: list[dict], success: float) -> dict | None:
-    """The first evaluation with success_rate >= success, or None."""
-    return next((h for h in history if h["success_rate"] >= success), None)
+    """The first evaluation with success_rate >= success, or None. TensorBoard stores float32, in
+    which 95 of 100 episodes is 0.949999988, so the comparison allows 1e-6."""
+    return next((h for h in history if h["success_rate"] >= success - 1e-6), None)
 
 
 def _job_overrides(run: Path) -> list[str] | None:
