@@ -117,6 +117,19 @@ class StopLearner(Exception):
     """Raised at an evaluation point to end a learner (target reached or budget spent)."""
 
 
+def summarize(evals: list, elapsed: float = 0.0) -> dict:
+    """Frames and own wall-clock to each success level, best success, frames and wall-clock run."""
+    out = {"evals": evals}
+    for lvl in LEVELS:
+        hit = next((e for e in evals if e["success_rate"] >= lvl - SLACK), None)
+        out[f"frames_to_{int(lvl * 100)}"] = hit["frames"] if hit else None
+        out[f"wall_s_to_{int(lvl * 100)}"] = hit["wall_s"] if hit else None
+    out["best_success"] = max((e["success_rate"] for e in evals), default=float("nan"))
+    out["frames"] = evals[-1]["frames"] if evals else 0
+    out["wall_s"] = evals[-1]["wall_s"] if evals else elapsed
+    return out
+
+
 class Side:
     """One learner's clock (running only while it holds the baton) and evaluation record."""
 
@@ -154,15 +167,7 @@ class Side:
         return res
 
     def summary(self) -> dict:
-        out = {"evals": self.evals, "error": self.error}
-        for lvl in LEVELS:
-            hit = next((e for e in self.evals if e["success_rate"] >= lvl - SLACK), None)
-            out[f"frames_to_{int(lvl * 100)}"] = hit["frames"] if hit else None
-            out[f"wall_s_to_{int(lvl * 100)}"] = hit["wall_s"] if hit else None
-        out["best_success"] = max((e["success_rate"] for e in self.evals), default=float("nan"))
-        out["frames"] = self.evals[-1]["frames"] if self.evals else 0
-        out["wall_s"] = self.evals[-1]["wall_s"] if self.evals else self.elapsed
-        return out
+        return {**summarize(self.evals, self.elapsed), "error": self.error}
 
     def run(self, body, threads: int):
         """Wait for the first turn, run the learner, always drop out at the end."""
@@ -555,7 +560,16 @@ def main(argv=None) -> dict:
                     help="give SB3's actor loss mmtorchrl's agent.preact_l2 penalty (PreactPenalty before its Tanh)")
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for both learners (after --)")
+    ap.add_argument("--from-json", default=None,
+                    help="print the per-seed table of a saved --json (levels recomputed from its evaluations) and exit")
     args = ap.parse_args(argv)
+    if args.from_json:
+        with open(args.from_json) as f:
+            saved = json.load(f)
+        per_seed = saved.get("per_seed", {args.seed: saved})
+        per_seed = {k: {n: summarize(r[n]["evals"]) for n in ("mmtorchrl", "sb3")} for k, r in per_seed.items()}
+        seeds_report(per_seed)
+        return per_seed
     torch.set_num_threads(args.threads)
     args.seeds = args.seeds or [args.seed]
     cfg = compose_config(args)

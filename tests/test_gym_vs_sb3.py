@@ -105,3 +105,18 @@ def test_95_of_100_counts_as_95_percent():
     from mmtorchrl.agents.runlog import first_reaching
 
     assert first_reaching([{"success_rate": float(np.float32(0.9))}], 0.9) is not None
+
+
+def test_from_json_recomputes_levels_from_the_saved_evaluations(tmp_path, capsys):
+    import json
+
+    import numpy as np
+
+    vs = _module()
+    ev = lambda f, w, x: {"frames": f, "wall_s": w, "success_rate": x}  # noqa: E731
+    saved = {"per_seed": {"0": {"mmtorchrl": {"evals": [ev(10, 1.0, 0.5), ev(20, 2.0, float(np.float32(0.95)))]},
+                                "sb3": {"evals": [ev(10, 3.0, 0.5), ev(20, 6.0, 0.97)]}}}}
+    (tmp_path / "r.json").write_text(json.dumps(saved))
+    out = vs.main(["--from-json", str(tmp_path / "r.json")])
+    assert out["0"]["mmtorchrl"]["frames_to_95"] == 20 and out["0"]["sb3"]["wall_s_to_95"] == 6.0
+    assert "3.00x" in capsys.readouterr().out
