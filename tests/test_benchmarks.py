@@ -15,3 +15,17 @@ def _load(name):
 def test_sim_throughput_runs():
     rows = _load("sim_throughput").main(["--sizes", "4", "--seconds", "0.01"])
     assert len(rows) == 2 and all(min(r[2:]) > 0 for r in rows)
+
+
+def test_update_cost_runs_every_variant_and_restores_the_trainer():
+    from mmtorchrl.agents.networks import Actor
+
+    record = Actor.recording_pre_activation
+    out = _load("update_cost").main(["--fill-frames", "640", "--updates", "2", "--repeats", "1", "--",
+                                     "env.num_envs=16", "collector.frames_per_batch=320",
+                                     "collector.updates_per_batch=2", "collector.warmup_transitions=400",
+                                     "agent.mlp_hidden=[32,32]"])
+    assert set(out) == {"current trainer", "torchrl SoftUpdate", "per-tensor Adam", "second actor pass",
+                        "all three (before)", "fused Adam"}
+    assert all(v > 0 for v in out.values())
+    assert Actor.recording_pre_activation is record
