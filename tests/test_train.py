@@ -116,7 +116,7 @@ def test_cli_run_and_multirun(tmp_path):
     out = p.communicate(timeout=300)[0]
     assert p.returncode == 0, out[-3000:]
     runs = sorted(d.name for d in sweep.iterdir() if d.is_dir() and not d.name.startswith("."))
-    assert runs == ["rotor_R1_lam0.194_free_space_navigation_seed0", "rotor_R3_lam0.194_free_space_navigation_seed0"]
+    assert runs == ["0_rotor_R1_lam0.194_free_space_navigation_seed0", "1_rotor_R3_lam0.194_free_space_navigation_seed0"]
     for r in runs:
         assert mmtorchrl.load_policy(sweep / r / "checkpoints" / "last.pt").meta["R"] in (1.0, 3.0)
 
