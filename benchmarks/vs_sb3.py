@@ -51,6 +51,7 @@ import torch
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW  # noqa: E402
+from mmtorchrl.agents.runlog import first_reaching, reaches  # noqa: E402
 from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -62,8 +63,6 @@ TASKS = {  # --task: what both learners train on
     "square": ["experiment=square_full_control", "agent=ddpg", "env.brownian=true"],
 }
 LEVELS = (0.90, 0.95)
-# success rates are float32 means (95 of 100 episodes is 0.949999988): compare with this slack
-SLACK = 1e-6
 
 
 # ==== taking turns ================================================================================
@@ -121,7 +120,7 @@ def summarize(evals: list, elapsed: float = 0.0) -> dict:
     """Frames and own wall-clock to each success level, best success, frames and wall-clock run."""
     out = {"evals": evals}
     for lvl in LEVELS:
-        hit = next((e for e in evals if e["success_rate"] >= lvl - SLACK), None)
+        hit = first_reaching(evals, lvl)
         out[f"frames_to_{int(lvl * 100)}"] = hit["frames"] if hit else None
         out[f"wall_s_to_{int(lvl * 100)}"] = hit["wall_s"] if hit else None
     out["best_success"] = max((e["success_rate"] for e in evals), default=float("nan"))
@@ -160,7 +159,7 @@ class Side:
         self.evals.append(rec)
         self.log(f"[{self.name:9s}] frames {frames:8d}  wall {self.elapsed:7.1f} s  "
                  f"eval success {res['success_rate']:.2f}  arrival {res['mean_arrival_time']:.2f} tau")
-        if res["success_rate"] >= LEVELS[-1] - SLACK or frames >= self.max_frames or self.elapsed >= self.max_seconds:
+        if reaches(res["success_rate"], LEVELS[-1]) or frames >= self.max_frames or self.elapsed >= self.max_seconds:
             raise StopLearner
         self.baton.pass_on(self.name)
         self.resume()
@@ -169,9 +168,8 @@ class Side:
     def summary(self) -> dict:
         return {**summarize(self.evals, self.elapsed), "error": self.error}
 
-    def run(self, body, threads: int):
+    def run(self, body):
         """Wait for the first turn, run the learner, always drop out at the end."""
-        set_num_threads(threads)  # torch's and numba's pools (the channel kernels): same for both learners
         try:
             self.resume()
             body()
@@ -472,7 +470,8 @@ def report(results: dict, log=print):
 
 def _learner_process(name: str, cfg, args, baton: Baton, queue):
     """Worker process: build one learner, run it in turns, report its summary on the queue."""
-    set_num_threads(args.threads)  # before building: SB3's gym envs run mmtorchrl's numba kernels too
+    # torch's and numba's pools, before building: SB3's gym envs run mmtorchrl's numba channel kernels too
+    set_num_threads(args.threads)
     log = lambda msg: print(msg, flush=True)  # noqa: E731
     side = Side(name, baton, make_eval_set(cfg), args.max_frames, args.max_minutes * 60, log)
     res = None
@@ -480,7 +479,7 @@ def _learner_process(name: str, cfg, args, baton: Baton, queue):
         with tempfile.TemporaryDirectory() as run_dir:
             body = (mmtorchrl_learner(cfg, side, run_dir) if name == "mmtorchrl"
                     else sb3_learner(cfg, side, args.seed, args.sb3_preact))
-            side.run(body, args.threads)
+            side.run(body)
         res = {**side.summary(), "updates": side.updates(), "update_s": side.update_seconds()}
     except Exception as e:  # failed before its first turn: report it, let the other learner go on
         traceback.print_exc()
@@ -513,7 +512,7 @@ def run_pair(cfg, args) -> dict:
         except Exception:  # queue.Empty: a worker that died without reporting (killed, segfault)
             for p, k in zip(procs, order):
                 if not p.is_alive() and k not in results:
-                    results[k] = {**Side(k, baton, None, 0, 0).summary(), "updates": 0, "update_s": 0.0,
+                    results[k] = {**summarize([]), "updates": 0, "update_s": 0.0,
                                   "error": f"worker exited with code {p.exitcode} without a result"}
                     baton.finish(k)
     for p in procs:

@@ -38,10 +38,15 @@ def eval_history(run_dir) -> list[dict]:
              "mean_arrival_time": arrival.get(e.step, math.nan)} for e in ea.Scalars("eval/success_rate")]
 
 
+def reaches(success_rate: float, level: float) -> bool:
+    """success_rate >= level, allowing 1e-6: TensorBoard (and results saved before evaluations
+    returned exact k / n) hold float32, in which 95 of 100 episodes is 0.949999988."""
+    return success_rate >= level - 1e-6
+
+
 def first_reaching(history: list[dict], success: float) -> dict | None:
-    """The first evaluation with success_rate >= success, or None. TensorBoard stores float32, in
-    which 95 of 100 episodes is 0.949999988, so the comparison allows 1e-6."""
-    return next((h for h in history if h["success_rate"] >= success - 1e-6), None)
+    """The first evaluation with success_rate reaching success (`reaches`), or None."""
+    return next((h for h in history if reaches(h["success_rate"], success)), None)
 
 
 def _job_overrides(run: Path) -> list[str] | None:
