@@ -30,7 +30,7 @@ import torch
 from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
-BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed")
+BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
 
 
 @dataclass(frozen=True)
@@ -245,6 +245,8 @@ class BaselinePolicy(torch.nn.Module):
         super().__init__()
         if kind not in BASELINE_KINDS:
             raise ConfigError(f"baseline kind: unknown {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
+        if kind == "dp":
+            raise ConfigError("baseline kind 'dp' is built by make_baseline(env, 'dp') (mmtorchrl.eval.dp)")
         self.motor = env.motor
         self.params = params or BaselineParams()
         self.v_max = env.params.v_max
@@ -330,10 +332,16 @@ def parse_baseline(spec: str):
     return kind, motor, R
 
 
-def make_baseline(env, kind: str = "auto", **params) -> BaselinePolicy:
-    """Baseline bound to `env`; params override BaselineParams fields."""
+def make_baseline(env, kind: str = "auto", progress: bool = False, dp_settings=None, **params):
+    """Baseline bound to `env`; params override BaselineParams fields. kind "dp": the dynamic-
+    programming controller of `mmtorchrl.eval.dp` (free space), with the steer/cone rule as fallback."""
     unknown = set(params) - set(BaselineParams.__dataclass_fields__)
     if unknown:
         raise ConfigError(f"baseline params: unknown {sorted(unknown)}; allowed: "
                           f"{', '.join(BaselineParams.__dataclass_fields__)}")
+    if kind == "dp":
+        from .dp import DPPolicy
+
+        fallback = BaselinePolicy(env, "steer", replace(BaselineParams(), **params))
+        return DPPolicy(env, fallback, *([dp_settings] if dp_settings else []), progress=progress)
     return BaselinePolicy(env, kind, replace(BaselineParams(), **params))

@@ -68,7 +68,8 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
         def make(env, kind_override=None, _kind=kind):
             return make_baseline(env, kind_override or _kind, **params)
 
-        return PolicyEntry(spec, f"{motor_label(motor, R)} (baseline)", meta, make, True, dict(kind=kind))
+        label = f"{motor_label(motor, R)} ({'DP' if kind == 'dp' else 'baseline'})"
+        return PolicyEntry(spec, label, meta, make, True, dict(kind=kind))
     policy = load_learned(spec, device)
     meta = dict(getattr(policy, "meta", {}) or {})
     if meta.get("motor") is None:
@@ -382,7 +383,7 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         if e.is_baseline and e.extra.get("kind") == "auto":
             variants = [("unconstrained", "steer"), ("constrained", "timed")]
         elif e.is_baseline:  # an explicit kind runs as given
-            variants = [("constrained" if e.extra["kind"] == "timed" else "unconstrained", e.extra["kind"])]
+            variants = [("constrained" if e.extra["kind"] in ("timed", "dp") else "unconstrained", e.extra["kind"])]
         else:
             variants = [("constrained" if e.meta.get("task") == "timed_arrival" else "unconstrained", None)]
         for name, kind in variants:

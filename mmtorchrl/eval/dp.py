@@ -1,0 +1,241 @@
+"""Dynamic-programming controllers for free space: a near-optimal classical bar (`baseline:dp`).
+
+In free space a control step does not depend on where the motor is, only on its action and the
+noise, and the task only on the target in the motor frame (forward, left) and the time. So the
+whole problem lives on a 2-D grid of motor-frame targets, and finite-horizon dynamic programming
+on that grid gives a controller that is optimal up to the discretisation:
+
+- actions: a grid of normalised actions per motor type (`action_grid`);
+- transitions: one physics step (the env's own `free_space_step`) from pose (0, 0, 0) for every
+  action and each of `samples` fixed noise draws (common random numbers: the same draws for every
+  grid state and action, so comparing actions is not blurred by independent noise); the new
+  motor-frame target of grid state s is R(-theta') (s - r'), read back by bilinear interpolation;
+- objective, by task: timed_arrival: +1 for an arrival with T_c <= t <= T_c + window, -1 before
+  T_c, 0 later (horizon T_c + window); navigation / localization: minimise the time to reach the
+  arrival circle (each step costs t_c; a state off the grid or unarrived at the horizon costs
+  `miss_cost`);
+- policy: greedy on the interpolated Q of the current step. Beyond the grid or the horizon it
+  falls back to the `steer` / `cone` baseline.
+
+The model is exact except for (i) the grid (bilinear values between nodes), (ii) the finite noise
+sample and (iii) the action grid; `predicted_value` reports what the table expects at a state, and
+the evaluation compares it with what the controller then achieves in the env (fresh noise).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from ..physics.integrators import free_space_step
+from ..physics.motors import ConfigError, action_to_controls
+
+
+@dataclass(frozen=True)
+class DPSettings:
+    half_width: float = 30.0  # grid of motor-frame targets [-h, h]^2, in a
+    spacing: float = 0.4  # grid spacing, a
+    samples: int = 48  # noise draws per (state, action), shared by all states and actions
+    w_levels: int = 9  # w' in linspace(-1, 1, w_levels)
+    v_levels: int = 5  # v' in linspace(0, 1, v_levels)
+    horizon: float = 4.0  # navigation / localization: look-ahead in tau
+    miss_cost: float = 2.0  # navigation / localization: tau charged when off the grid or not arrived
+    seed: int = 0
+
+
+def action_grid(motor: str, s: DPSettings) -> torch.Tensor:
+    """(A, action_dim) normalised actions the DP chooses among."""
+    w = torch.linspace(-1.0, 1.0, s.w_levels)
+    v = torch.linspace(0.0, 1.0, s.v_levels)
+    if motor == "rotor":
+        return w[:, None]
+    if motor == "translator":
+        return v[:, None]
+    return torch.cartesian_prod(w, v)
+
+
+class GridValue:
+    """Bilinear reads of per-node tables on the (G, G) grid of motor-frame targets."""
+
+    def __init__(self, half_width: float, spacing: float):
+        self.L, self.h = float(half_width), float(spacing)
+        self.G = int(round(2 * self.L / self.h)) + 1
+        g = torch.linspace(-self.L, self.L, self.G)
+        f, l = torch.meshgrid(g, g, indexing="ij")
+        self.nodes = torch.stack([f.reshape(-1), l.reshape(-1)], -1)  # (G*G, 2)
+
+    def inside(self, p: torch.Tensor) -> torch.Tensor:
+        return p.abs().amax(-1) <= self.L
+
+    def corners(self, p: torch.Tensor):
+        """Flat node indices (4, ...) and weights (4, ...) of points p (..., 2), clamped to the grid."""
+        u = ((p + self.L) / self.h).clamp(0, self.G - 1.001)
+        i0 = u.floor().long()
+        fr = u - i0
+        a, b = i0[..., 0], i0[..., 1]
+        idx = torch.stack([a * self.G + b, (a + 1) * self.G + b, a * self.G + b + 1, (a + 1) * self.G + b + 1])
+        fx, fy = fr[..., 0], fr[..., 1]
+        wts = torch.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy])
+        return idx, wts
+
+    def read(self, table: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
+        """table (G*G, ...) at points p (N, 2) -> (N, ...)."""
+        idx, wts = self.corners(p)
+        shape = (4, p.shape[0]) + (1,) * (table.dim() - 1)
+        return (wts.reshape(shape) * table[idx]).sum(0)
+
+
+class DPTable:
+    """Q tables (T, G*G, A) of the finite-horizon problem for one motor and task."""
+
+    def __init__(self, params, motor: str, task, settings: DPSettings = DPSettings(), progress: bool = False):
+        self.s, self.motor, self.task, self.t_c = settings, motor, task, float(params.t_c)
+        self.grid = GridValue(settings.half_width, settings.spacing)
+        self.actions = action_grid(motor, settings)
+        self.timed = task.name == "timed_arrival"
+        if self.timed:
+            self.T = int(round((task.T_c + 1.0) / self.t_c))
+        else:
+            self.T = int(round(settings.horizon / self.t_c))
+        self.Q = self._solve(params, progress)
+
+    def _outcomes(self, params):
+        """New pose (A, M, 3) after one step from (0, 0, 0) per action and fixed noise draw."""
+        A, M = self.actions.shape[0], self.s.samples
+        g = torch.Generator().manual_seed(self.s.seed)
+        noise = torch.randn(M, params.n_substeps, 3, generator=g)
+        a = self.actions[:, None, :].expand(A, M, -1).reshape(A * M, -1)
+        w, v = action_to_controls(self.motor, a, params.v_max, params.w_max)
+        pose = free_space_step(torch.zeros(A * M, 3), w, v, params, noise=noise.repeat(A, 1, 1))
+        return pose.reshape(A, M, 3)
+
+    def _solve(self, params, progress: bool) -> torch.Tensor:
+        from tqdm.auto import tqdm
+
+        new = self._outcomes(params)
+        nodes = self.grid.nodes  # (ns, 2)
+        d = nodes[:, None, None, :] - new[None, :, :, :2]  # (ns, A, M, 2) target - new position
+        arrived = d.norm(dim=-1) < self.task.threshold
+        c, s = torch.cos(new[..., 2]), torch.sin(new[..., 2])
+        rel = torch.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], -1)
+        live = (~arrived & self.grid.inside(rel)).float()
+        idx, wts = self.grid.corners(rel)
+        wts = wts * live  # off the grid or arrived: no continuation value
+        arrived = arrived.float()
+        ns, A = nodes.shape[0], self.actions.shape[0]
+        Q = torch.empty(self.T, ns, A)
+        if self.timed:
+            V = torch.zeros(ns)
+            T_c = int(round(self.task.T_c / self.t_c))
+        else:
+            V = torch.full((ns,), -float(self.s.miss_cost))
+        for t in tqdm(range(self.T - 1, -1, -1), desc=f"dp {self.motor}", disable=not progress, leave=False):
+            cont = (wts * V[idx]).sum(0)  # (ns, A, M)
+            if self.timed:
+                tn = t + 1
+                r = 1.0 if T_c <= tn <= self.T else (-1.0 if tn < T_c else 0.0)
+                q = arrived * r + cont
+            else:
+                off = (1 - arrived) * (1 - live) * (-float(self.s.miss_cost))
+                q = -self.t_c + cont + off
+            Q[t] = q.mean(-1)
+            V = Q[t].amax(-1)
+        return Q
+
+    def predicted_value(self, local: torch.Tensor, step: int = 0) -> torch.Tensor:
+        """The table's optimal value at motor-frame targets local (N, 2) and control step `step`:
+        the expected reward (timed: P(window) - P(early)) or minus the expected time to arrive."""
+        return self.grid.read(self.Q[min(step, self.T - 1)], local).amax(-1)
+
+
+class DPPolicy(torch.nn.Module):
+    """policy(td) -> td with the DP's greedy action; `fallback` (a BaselinePolicy) off the grid and
+    beyond the horizon (timed: past T_c + 1 tau; otherwise the horizon's last table is reused)."""
+
+    def __init__(self, env, fallback, settings: DPSettings = DPSettings(), progress: bool = False):
+        super().__init__()
+        if env.prepared_map is not None:
+            raise ConfigError("baseline:dp needs world=free_space (its state is the motor-frame target only)")
+        self.table = DPTable(env.params, env.motor, env.task, settings, progress)
+        self.fallback = fallback
+        self.meta = dict(fallback.meta, baseline="dp")
+
+    def forward(self, td):
+        from .baselines import to_motor_frame
+
+        pose = td.get("pose")
+        local = to_motor_frame(pose, td.get("desired_goal"))
+        self.fallback(td)
+        fall = td.get("action")
+        tab = self.table
+        if tab.timed:
+            k = torch.round(td.get("time").reshape(-1) / tab.t_c).long()
+            use = tab.grid.inside(local) & (k < tab.T)
+        else:
+            k = torch.zeros(pose.shape[0], dtype=torch.long, device=pose.device)
+            use = tab.grid.inside(local)
+        k = k.clamp(0, tab.T - 1).cpu()
+        idx, wts = tab.grid.corners(local.detach().cpu())
+        q = (wts[..., None] * tab.Q[k[None, :], idx]).sum(0)  # (N, A) at each motor's own step
+        best = q.argmax(-1)
+        act = tab.actions[best].to(device=fall.device, dtype=fall.dtype)
+        td.set("action", torch.where(use[:, None].to(fall.device), act, fall))
+        return td
+
+
+def main(argv=None):
+    """Solve one DP table and check it: the value it predicts at the protocol's start against what
+    the controller achieves in the env with fresh noise.
+
+        python -m mmtorchrl.eval.dp --motor rotor --R 5 --task timed_arrival [--spacing 0.25 ...]
+    """
+    import argparse
+    import time
+
+    from tensordict import TensorDict
+
+    from ..envs import MotorEnv
+    from .baselines import BaselinePolicy
+
+    p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
+    p.add_argument("--motor", default="rotor")
+    p.add_argument("--R", type=float, default=None)
+    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation"])
+    p.add_argument("--goal", type=float, nargs=2, default=None, help="target from (0,0,0); default (20,20) "
+                   "for timed_arrival (Fig. 6), (10,0) otherwise (Fig. 3f,g)")
+    p.add_argument("--runs", type=int, default=1000)
+    for f in DPSettings.__dataclass_fields__.values():
+        p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=f.default)
+    a = p.parse_args(argv)
+    s = DPSettings(**{k: getattr(a, k) for k in DPSettings.__dataclass_fields__})
+    goal = a.goal or ([20.0, 20.0] if a.task == "timed_arrival" else [10.0, 0.0])
+    env = MotorEnv(motor=a.motor, R=a.R, task=a.task, num_envs=a.runs, max_steps=300, seed=12345)
+    t0 = time.perf_counter()
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), s, progress=True)
+    solve_s = time.perf_counter() - t0
+    g = torch.tensor([goal]).expand(a.runs, 2)
+    pred = float(pol.table.predicted_value(torch.tensor([goal]))[0])
+    td = env.reset(TensorDict(pose=torch.zeros(a.runs, 3), desired_goal=g, batch_size=[a.runs]))
+    first = torch.full((a.runs,), math.nan)
+    for k in range(300):
+        td = env.step(pol(td))
+        hit = first.isnan() & td["next", "terminated"].reshape(-1)
+        first[hit] = (k + 1) * env.params.t_c
+        td = td["next"]
+        if not first.isnan().any():
+            break
+    ok = ~first.isnan()
+    print(f"{a.motor} R={env.params.R:g} {a.task}, goal {goal}; {s}; solved in {solve_s:.0f} s")
+    if a.task == "timed_arrival":
+        early = float((first[ok] < env.task.T_c - 1e-6).sum()) / a.runs
+        win = float(((first[ok] >= env.task.T_c - 1e-6) & (first[ok] <= env.task.T_c + 1 + 1e-6)).sum()) / a.runs
+        print(f"predicted P(window) - P(early) = {pred:.3f}; achieved in {a.runs} runs: window {win:.3f}, "
+              f"early {early:.3f}, arrived {float(ok.float().mean()):.3f}")
+    else:
+        print(f"predicted first arrival {-pred:.3f} tau; achieved mean {float(first[ok].mean()):.3f} tau "
+              f"(+- {1.96 * float(first[ok].std()) / math.sqrt(int(ok.sum())):.3f}), arrived {float(ok.float().mean()):.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,96 @@
+"""The dynamic-programming controller (mmtorchrl.eval.dp): grid reads, exact noise-free answers,
+agreement of the table's prediction with rollouts in the env, and its errors."""
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from mmtorchrl import ConfigError
+from mmtorchrl.envs import MotorEnv
+from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
+from mmtorchrl.eval.dp import DPPolicy, DPSettings, GridValue, action_grid
+
+SMALL = DPSettings(half_width=12.0, spacing=0.5, samples=16)
+
+
+def _run(env, pol, goal, steps):
+    n = env.num_envs
+    td = env.reset(TensorDict(pose=torch.zeros(n, 3), desired_goal=torch.tensor([goal]).expand(n, 2),
+                              batch_size=[n]))
+    first = torch.full((n,), math.nan)
+    for k in range(steps):
+        td = env.step(pol(td))
+        hit = first.isnan() & td["next", "terminated"].reshape(-1)
+        first[hit] = (k + 1) * env.params.t_c
+        td = td["next"]
+    return first
+
+
+def test_grid_reads_nodes_exactly_and_interpolates_bilinearly():
+    g = GridValue(2.0, 0.5)
+    table = g.nodes[:, 0] * 3.0 - g.nodes[:, 1] * 2.0 + 1.0  # linear: bilinear reads it exactly
+    p = torch.tensor([[0.0, 0.0], [1.5, -2.0], [0.3, 0.77], [-1.9, 1.1]])
+    assert torch.allclose(g.read(table, p), p[:, 0] * 3 - p[:, 1] * 2 + 1, atol=1e-5)
+    assert g.inside(torch.tensor([[2.0, -2.0], [2.01, 0.0]])).tolist() == [True, False]
+
+
+def test_action_grids():
+    s = DPSettings(w_levels=5, v_levels=3)
+    assert action_grid("rotor", s).shape == (5, 1) and action_grid("translator", s).shape == (3, 1)
+    fc = action_grid("full_control", s)
+    assert fc.shape == (15, 2) and fc[:, 0].min() == -1 and fc[:, 1].max() == 1 and fc[:, 1].min() == 0
+
+
+def test_noise_free_full_control_navigation_is_straight_and_exact():
+    """Target 10a ahead without noise: 5 steps at v_max (2a each) is the optimum; the DP predicts
+    exactly 0.5 tau and drives straight at full speed."""
+    env = MotorEnv(motor="full_control", task="navigation", num_envs=2, brownian=False, max_steps=None)
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(half_width=12.0, spacing=0.5, samples=1))
+    assert pol.table.predicted_value(torch.tensor([[10.0, 0.0]])).item() == pytest.approx(-0.5, abs=1e-5)
+    first = _run(env, pol, [10.0, 0.0], 10)
+    assert torch.allclose(first, torch.full((2,), 0.5))
+
+
+def test_noise_free_timed_full_control_arrives_in_the_window():
+    env = MotorEnv(motor="full_control", task="timed_arrival", T_c=1.0, num_envs=2, brownian=False,
+                   max_steps=None)
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(half_width=8.0, spacing=0.5, samples=1))
+    assert pol.table.T == 20  # (T_c + 1 tau) / t_c
+    assert pol.table.predicted_value(torch.tensor([[4.0, 0.0]])).item() == pytest.approx(1.0, abs=1e-5)
+    first = _run(env, pol, [4.0, 0.0], 30)
+    assert ((first >= 1.0 - 1e-6) & (first <= 2.0 + 1e-6)).all(), first
+
+
+def test_prediction_matches_rollouts_with_noise():
+    """What the table expects at the start is what its controller then does in the env, with fresh
+    noise: the model (one env step per action and noise draw, read back on the grid) is the env's."""
+    env = MotorEnv(motor="rotor", R=1.0, task="navigation", num_envs=400, max_steps=None, seed=3)
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(half_width=14.0, spacing=0.4, samples=32))
+    pred = -pol.table.predicted_value(torch.tensor([[10.0, 0.0]])).item()
+    first = _run(env, pol, [10.0, 0.0], 40)
+    assert not first.isnan().any()
+    assert first.mean().item() == pytest.approx(pred, rel=0.08)
+    assert 0.5 <= first.mean().item() < 1.0  # at least the noise-free 0.5 tau, and no detours
+
+
+def test_timed_rotor_dp_waits_and_lands_in_the_window_more_than_going_straight():
+    env = MotorEnv(motor="rotor", R=1.0, task="timed_arrival", T_c=2.0, num_envs=300, max_steps=None, seed=1)
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), SMALL)
+    first = _run(env, pol, [6.0, 0.0], 50)
+    ok = ~first.isnan()
+    early = (first[ok] < 2.0 - 1e-6).float().sum() / 300
+    window = ((first[ok] >= 2.0 - 1e-6) & (first[ok] <= 3.0 + 1e-6)).float().sum() / 300
+    straight = _run(env, BaselinePolicy(env, "steer"), [6.0, 0.0], 50)
+    assert early < 0.05 and window > 0.6, (early, window)
+    assert (straight < 2.0).float().mean() > 0.9  # going straight would arrive early
+
+
+def test_dp_needs_free_space_and_its_kind():
+    pol = make_baseline(MotorEnv(motor="rotor", R=5.0, num_envs=1), "dp", dp_settings=SMALL)
+    assert isinstance(pol, DPPolicy) and pol.meta["baseline"] == "dp" and pol.table.s == SMALL
+    env = MotorEnv(motor="rotor", R=1.0, world="square_channel", num_envs=1)
+    with pytest.raises(ConfigError, match="free_space"):
+        make_baseline(env, "dp")
+    with pytest.raises(ConfigError, match="make_baseline"):
+        BaselinePolicy(MotorEnv(num_envs=1), "dp")
