@@ -7,4 +7,6 @@ init_random_frames: 0      # frames collected with uniformly random actions befo
 demo_frames: 0             # frames first collected by the classical baseline (the geodesic planner in maps,
                            # mmtorchrl.eval.baselines) at the curriculum's final distance, stored and relabelled
                            # like the policy's own; counted in total_frames. 0 = no demonstrations
+demo_baseline: auto        # the demonstrator: a kind of mmtorchrl.eval.baselines (auto: planner in maps, steer/cone
+                           # or timed in free space; dp: the dynamic-programming controller, free space only)
 demo_noise: 0.3            # scale of the OU noise on the demonstrator's actions (the clean action is the BC target)

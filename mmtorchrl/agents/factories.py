@@ -90,15 +90,19 @@ class DemoActor(TensorDictModuleBase):
 
 
 def make_demo_policy(cfg, env, action_spec, device="cpu"):
-    """Baseline demonstrator + its own OU noise at the fixed scale collector.demo_noise."""
-    from ..eval.baselines import make_baseline
+    """Baseline demonstrator (collector.demo_baseline: a kind of mmtorchrl.eval.baselines) + its own
+    OU noise at the fixed scale collector.demo_noise."""
+    from ..eval.baselines import BASELINE_KINDS, make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
     scale = float(cfg.collector.demo_noise)
     if scale < 0:
         raise ConfigError(f"collector.demo_noise: noise scale must be >= 0, got {scale!r}")
+    kind = str(cfg.collector.get("demo_baseline", "auto"))
+    if kind not in BASELINE_KINDS:
+        raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
     ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
-    return TensorDictSequential(DemoActor(make_baseline(env), keys), ou)
+    return TensorDictSequential(DemoActor(make_baseline(env, kind), keys), ou)
 
 
 # ====================================================================

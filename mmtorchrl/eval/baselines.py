@@ -343,5 +343,5 @@ def make_baseline(env, kind: str = "auto", progress: bool = False, dp_settings=N
         from .dp import DPPolicy
 
         fallback = BaselinePolicy(env, "steer", replace(BaselineParams(), **params))
-        return DPPolicy(env, fallback, *([dp_settings] if dp_settings else []), progress=progress)
+        return DPPolicy(env, fallback, dp_settings, progress=progress)
     return BaselinePolicy(env, kind, replace(BaselineParams(), **params))

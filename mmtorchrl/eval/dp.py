@@ -34,6 +34,9 @@ from ..physics.motors import ConfigError, action_to_controls
 
 @dataclass(frozen=True)
 class DPSettings:
+    """Defaults: timed arrival (Fig. 6 starts 28a from the target, so the grid spans +-30a). For the
+    other tasks `DPSettings.navigation()` (+-14a at 0.25a: Fig. 3's target 10a ahead)."""
+
     half_width: float = 30.0  # grid of motor-frame targets [-h, h]^2, in a
     spacing: float = 0.4  # grid spacing, a
     samples: int = 48  # noise draws per (state, action), shared by all states and actions
@@ -42,6 +45,14 @@ class DPSettings:
     horizon: float = 4.0  # navigation / localization: look-ahead in tau
     miss_cost: float = 2.0  # navigation / localization: tau charged when off the grid or not arrived
     seed: int = 0
+
+    @classmethod
+    def navigation(cls, **kw) -> "DPSettings":
+        return cls(**{"half_width": 14.0, "spacing": 0.25, **kw})
+
+    @classmethod
+    def for_task(cls, task: str) -> "DPSettings":
+        return cls() if task == "timed_arrival" else cls.navigation()
 
 
 def action_grid(motor: str, s: DPSettings) -> torch.Tensor:
@@ -153,10 +164,11 @@ class DPPolicy(torch.nn.Module):
     """policy(td) -> td with the DP's greedy action; `fallback` (a BaselinePolicy) off the grid and
     beyond the horizon (timed: past T_c + 1 tau; otherwise the horizon's last table is reused)."""
 
-    def __init__(self, env, fallback, settings: DPSettings = DPSettings(), progress: bool = False):
+    def __init__(self, env, fallback, settings: DPSettings | None = None, progress: bool = False):
         super().__init__()
         if env.prepared_map is not None:
             raise ConfigError("baseline:dp needs world=free_space (its state is the motor-frame target only)")
+        settings = settings or DPSettings.for_task(env.task.name)
         self.table = DPTable(env.params, env.motor, env.task, settings, progress)
         self.fallback = fallback
         self.meta = dict(fallback.meta, baseline="dp")
@@ -206,9 +218,11 @@ def main(argv=None):
                    "for timed_arrival (Fig. 6), (10,0) otherwise (Fig. 3f,g)")
     p.add_argument("--runs", type=int, default=1000)
     for f in DPSettings.__dataclass_fields__.values():
-        p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=f.default)
+        p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=None,
+                       help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)}")
     a = p.parse_args(argv)
-    s = DPSettings(**{k: getattr(a, k) for k in DPSettings.__dataclass_fields__})
+    given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    s = DPSettings(**given) if a.task == "timed_arrival" else DPSettings.navigation(**given)
     goal = a.goal or ([20.0, 20.0] if a.task == "timed_arrival" else [10.0, 0.0])
     env = MotorEnv(motor=a.motor, R=a.R, task=a.task, num_envs=a.runs, max_steps=300, seed=12345)
     t0 = time.perf_counter()
