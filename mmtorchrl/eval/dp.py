@@ -13,7 +13,9 @@ on that grid gives a controller that is optimal up to the discretisation:
 - objective, by task: timed_arrival: +1 for an arrival with T_c <= t <= T_c + window, -1 before
   T_c, 0 later (horizon T_c + window); navigation / localization: minimise the time to reach the
   arrival circle (each step costs t_c; a state off the grid or unarrived at the horizon costs
-  `miss_cost`);
+  `miss_cost`); objective "stay" (`--objective stay`, not the default for any task): minimise the
+  summed distance to the target after each step over the horizon, the localization error sigma
+  (Eq. 5) of a long run;
 - policy: greedy on the interpolated Q of the current step. Beyond the grid or the horizon it
   falls back to the `steer` / `cone` baseline.
 
@@ -43,8 +45,9 @@ class DPSettings:
     w_levels: int = 9  # w' in linspace(-1, 1, w_levels)
     v_levels: int = 5  # v' in linspace(0, 1, v_levels)
     horizon: float = 4.0  # navigation / localization: look-ahead in tau
-    miss_cost: float = 2.0  # navigation / localization: tau charged when off the grid or not arrived
+    miss_cost: float = 2.0  # "arrive": tau charged when off the grid or not arrived (unused by timed / stay)
     seed: int = 0
+    objective: str = "auto"  # auto: timed for timed_arrival, else arrive; "arrive"; "stay" (sigma)
 
     @classmethod
     def navigation(cls, **kw) -> "DPSettings":
@@ -104,7 +107,11 @@ class DPTable:
         self.s, self.motor, self.task, self.t_c = settings, motor, task, float(params.t_c)
         self.grid = GridValue(settings.half_width, settings.spacing)
         self.actions = action_grid(motor, settings)
-        self.timed = task.name == "timed_arrival"
+        objective = settings.objective
+        if objective not in ("auto", "arrive", "stay"):
+            raise ConfigError(f"dp objective: unknown {objective!r}; allowed: auto, arrive, stay")
+        self.timed = task.name == "timed_arrival" and objective == "auto"
+        self.stay = objective == "stay"
         if self.timed:
             self.T = int(round((task.T_c + 1.0) / self.t_c))
         else:
@@ -127,7 +134,8 @@ class DPTable:
         new = self._outcomes(params)
         nodes = self.grid.nodes  # (ns, 2)
         d = nodes[:, None, None, :] - new[None, :, :, :2]  # (ns, A, M, 2) target - new position
-        arrived = d.norm(dim=-1) < self.task.threshold
+        dist = d.norm(dim=-1)
+        arrived = (dist < self.task.threshold) & (not self.stay)  # "stay": arriving does not end it
         c, s = torch.cos(new[..., 2]), torch.sin(new[..., 2])
         rel = torch.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], -1)
         live = (~arrived & self.grid.inside(rel)).float()
@@ -136,14 +144,16 @@ class DPTable:
         arrived = arrived.float()
         ns, A = nodes.shape[0], self.actions.shape[0]
         Q = torch.empty(self.T, ns, A)
-        if self.timed:
-            V = torch.zeros(ns)
-            T_c = int(round(self.task.T_c / self.t_c))
-        else:
-            V = torch.full((ns,), -float(self.s.miss_cost))
+        T_c = int(round(self.task.T_c / self.t_c))
+        # value after the horizon: 0 (timed: no reward later; stay: nothing more counted), or the
+        # miss cost of not having arrived
+        V = torch.zeros(ns) if (self.timed or self.stay) else torch.full((ns,), -float(self.s.miss_cost))
         for t in tqdm(range(self.T - 1, -1, -1), desc=f"dp {self.motor}", disable=not progress, leave=False):
             cont = (wts * V[idx]).sum(0)  # (ns, A, M)
-            if self.timed:
+            if self.stay:
+                # off the grid: charged as if at the grid's edge for the rest of the horizon
+                q = -self.t_c * dist + cont + (1 - live) * (-self.t_c * (self.T - 1 - t) * self.grid.L)
+            elif self.timed:
                 tn = t + 1
                 r = 1.0 if T_c <= tn <= self.T else (-1.0 if tn < T_c else 0.0)
                 q = arrived * r + cont
@@ -156,7 +166,8 @@ class DPTable:
 
     def predicted_value(self, local: torch.Tensor, step: int = 0) -> torch.Tensor:
         """The table's optimal value at motor-frame targets local (N, 2) and control step `step`:
-        the expected reward (timed: P(window) - P(early)) or minus the expected time to arrive."""
+        the expected reward (timed: P(window) - P(early)), minus the expected time to arrive, or
+        ("stay") minus the time integral of the distance over the horizon, in a tau."""
         return self.grid.read(self.Q[min(step, self.T - 1)], local).amax(-1)
 
 
@@ -201,6 +212,10 @@ def main(argv=None):
     the controller achieves in the env with fresh noise.
 
         python -m mmtorchrl.eval.dp --motor rotor --R 5 --task timed_arrival [--spacing 0.25 ...]
+        python -m mmtorchrl.eval.dp --motor full_control --task localization --lam 0.194
+
+    localization: objective "stay" on a +-6a grid at 0.125a (3 tau horizon) unless given, and
+    sigma measured as in Fig. 4c (50 tau warm-up, then the mean distance over --duration tau).
     """
     import argparse
     import time
@@ -213,7 +228,9 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor")
     p.add_argument("--R", type=float, default=None)
-    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation"])
+    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation", "localization"])
+    p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")
+    p.add_argument("--duration", type=float, default=300.0, help="localization: steady state averaged, tau")
     p.add_argument("--goal", type=float, nargs=2, default=None, help="target from (0,0,0); default (20,20) "
                    "for timed_arrival (Fig. 6), (10,0) otherwise (Fig. 3f,g)")
     p.add_argument("--runs", type=int, default=1000)
@@ -222,15 +239,30 @@ def main(argv=None):
                        help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)}")
     a = p.parse_args(argv)
     given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    if a.task == "localization":
+        given = {"half_width": 6.0, "spacing": 0.125, "horizon": 3.0, "objective": "stay", **given}
     s = DPSettings(**given) if a.task == "timed_arrival" else DPSettings.navigation(**given)
     goal = a.goal or ([20.0, 20.0] if a.task == "timed_arrival" else [10.0, 0.0])
-    env = MotorEnv(motor=a.motor, R=a.R, task=a.task, num_envs=a.runs, max_steps=300, seed=12345)
+    env = MotorEnv(motor=a.motor, R=a.R, task=a.task, num_envs=a.runs, max_steps=None, seed=12345, lam=a.lam)
     t0 = time.perf_counter()
     pol = DPPolicy(env, BaselinePolicy(env, "steer"), s, progress=True)
     solve_s = time.perf_counter() - t0
     g = torch.tensor([goal]).expand(a.runs, 2)
     pred = float(pol.table.predicted_value(torch.tensor([goal]))[0])
     td = env.reset(TensorDict(pose=torch.zeros(a.runs, 3), desired_goal=g, batch_size=[a.runs]))
+    print(f"{a.motor} R={env.params.R:g} {a.task} lam={env.params.lam:.3f}, goal {goal}; {s}; solved in {solve_s:.0f} s")
+    if a.task == "localization":
+        warm, steps = int(round(50.0 / env.params.t_c)), int(round(a.duration / env.params.t_c))
+        acc = torch.zeros(a.runs)
+        for k in range(warm + steps):
+            td = env.step(pol(td))["next"]
+            if k >= warm:
+                acc += (td["pose"][:, :2] - g).norm(dim=-1)
+        sig = acc / steps
+        print(f"sigma = {float(sig.mean()):.3f} a (+- {1.96 * float(sig.std()) / math.sqrt(a.runs):.3f}) over "
+              f"{a.runs} motors, {a.duration:g} tau; table's predicted mean distance over its horizon from the "
+              f"target itself {-float(pol.table.predicted_value(torch.zeros(1, 2))[0]) / s.horizon:.3f} a")
+        return
     first = torch.full((a.runs,), math.nan)
     for k in range(300):
         td = env.step(pol(td))
@@ -240,7 +272,6 @@ def main(argv=None):
         if not first.isnan().any():
             break
     ok = ~first.isnan()
-    print(f"{a.motor} R={env.params.R:g} {a.task}, goal {goal}; {s}; solved in {solve_s:.0f} s")
     if a.task == "timed_arrival":
         early = float((first[ok] < env.task.T_c - 1e-6).sum()) / a.runs
         win = float(((first[ok] >= env.task.T_c - 1e-6) & (first[ok] <= env.task.T_c + 1 + 1e-6)).sum()) / a.runs
