@@ -94,3 +94,23 @@ def test_dp_needs_free_space_and_its_kind():
         make_baseline(env, "dp")
     with pytest.raises(ConfigError, match="make_baseline"):
         BaselinePolicy(MotorEnv(num_envs=1), "dp")
+
+
+def test_stay_objective_keeps_the_motor_at_the_target_as_predicted():
+    """objective 'stay' (sigma): from the target, the summed distance over the horizon the table
+    predicts is what the controller does in the env, and it stays near the target (well inside the
+    1a arrival circle's scale, and far tighter than drifting)."""
+    env = MotorEnv(motor="full_control", task="localization", num_envs=500, max_steps=None, seed=2)
+    s = DPSettings(half_width=4.0, spacing=0.25, samples=48, horizon=1.0, objective="stay")
+    pol = DPPolicy(env, BaselinePolicy(env, "steer"), s)
+    pred = -pol.table.predicted_value(torch.zeros(1, 2)).item()  # sum of t_c * distance over 10 steps
+    g = torch.zeros(500, 2)
+    td = env.reset(TensorDict(pose=torch.zeros(500, 3), desired_goal=g, batch_size=[500]))
+    total = 0.0
+    for _ in range(10):
+        td = env.step(pol(td))["next"]
+        total += 0.1 * (td["pose"][:, :2] - g).norm(dim=-1).mean().item()
+    assert total == pytest.approx(pred, rel=0.1)
+    assert total / 1.0 < 1.0  # mean distance over the horizon, in a
+    with pytest.raises(ConfigError, match="objective"):
+        DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(objective="hover"))
