@@ -12,5 +12,8 @@ motor:
   R: 5.0
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
+  bc_weight: 1.0        # behaviour cloning on the demonstrations (TD3+BC style)
 collector:
   total_frames: 600000
+  demo_frames: 50000    # first 50k frames by the dynamic-programming controller (baseline:dp, + OU noise 0.3),
+  demo_baseline: dp     # then BC towards its actions: 26.4% in the window vs 14.1% without (docs/RESULTS.md)
