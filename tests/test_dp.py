@@ -114,3 +114,16 @@ def test_stay_objective_keeps_the_motor_at_the_target_as_predicted():
     assert total / 1.0 < 1.0  # mean distance over the horizon, in a
     with pytest.raises(ConfigError, match="objective"):
         DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(objective="hover"))
+
+
+def test_transport_dp_ceiling_noise_free_is_one_and_with_noise_matches_its_controller():
+    from mmtorchrl.eval.dp import TransportDP, transport_check
+    from mmtorchrl.physics.motors import make_motor_params
+
+    quiet = TransportDP(make_motor_params("full_control", brownian=False), "full_control",
+                        DPSettings(samples=1, w_levels=21, v_levels=3), phis=120)
+    assert quiet.ceiling == pytest.approx(1.0, abs=1e-6)  # face the target, full speed: 2a per step
+    assert torch.allclose(quiet.action(torch.zeros(1)), torch.tensor([[0.0, 1.0]]), atol=1e-6)
+    dp, achieved, ci = transport_check("rotor", 1.0, DPSettings(samples=512, w_levels=21), runs=64, duration=20.0)
+    assert 0.8 < dp.ceiling < 1.0
+    assert achieved == pytest.approx(dp.ceiling, abs=0.02)  # the model is the env's step

@@ -25,6 +25,7 @@ the evaluation compares it with what the controller then achieves in the env (fr
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -207,6 +208,73 @@ class DPPolicy(torch.nn.Module):
         return td
 
 
+class TransportDP:
+    """Transport towards a target far ahead (Fig. 4b: 1000a away), where the only state is the
+    heading error phi in [-pi, pi): average-reward dynamic programming (relative value iteration)
+    of the progress per control step along the target direction. Its gain / (v_max t_c) is the
+    transport ceiling of the motor type (up to the grids), `action(phi)` its greedy controller."""
+
+    def __init__(self, params, motor: str, settings: DPSettings = DPSettings(), phis: int = 360,
+                 iters: int = 2000):
+        self.motor, self.params = motor, params
+        self.actions = action_grid(motor, settings)
+        A, M = self.actions.shape[0], settings.samples
+        self.phi = torch.linspace(-math.pi, math.pi, phis + 1)[:-1]
+        g = torch.Generator().manual_seed(settings.seed)
+        noise = torch.randn(M, params.n_substeps, 3, generator=g, dtype=torch.float64)
+        a = self.actions.to(torch.float64)[:, None, :].expand(A, M, -1).reshape(-1, self.actions.shape[1])
+        w, v = action_to_controls(motor, a, params.v_max, params.w_max)
+        # one step from heading 0 per action and draw; from heading phi it is the same step rotated by phi.
+        # Translational noise is left out: it adds exactly zero mean progress and does not touch the
+        # heading, but a finite sample of it would bias the gain (0.52a per axis per step)
+        quiet = dataclasses.replace(params, translational_noise=False)
+        step = free_space_step(torch.zeros(A * M, 3, dtype=torch.float64), w, v, quiet,
+                               noise=noise.repeat(A, 1, 1)).reshape(1, A, M, 3)
+        ph = self.phi.to(torch.float64)[:, None, None]
+        gain = torch.cos(ph) * step[..., 0] - torch.sin(ph) * step[..., 1]  # progress along +x (the target)
+        u = (ph + step[..., 2] + math.pi) / (2 * math.pi) * phis  # next heading on the periodic grid
+        i0 = u.floor().long() % phis
+        fr = u - u.floor()
+        h = torch.zeros(phis, dtype=torch.float64)
+        for _ in range(iters):
+            q = (gain + (1 - fr) * h[i0] + fr * h[(i0 + 1) % phis]).mean(-1)  # (phis, A)
+            hn = q.amax(-1)
+            rho = hn[phis // 2]  # phi = 0 as the reference state
+            hn = hn - rho
+            done = torch.allclose(hn, h, atol=1e-10)
+            h = hn
+            if done:
+                break
+        self.q = q
+        self.gain = float(rho)
+        self.ceiling = self.gain / (params.v_max * params.t_c)
+
+    def action(self, phi: torch.Tensor) -> torch.Tensor:
+        """Greedy normalised action (N, action_dim) at heading errors phi (N,) (nearest grid point)."""
+        n = self.phi.shape[0]
+        i = torch.round((torch.remainder(phi + math.pi, 2 * math.pi)) / (2 * math.pi) * n).long() % n
+        return self.actions[self.q[i.cpu()].argmax(-1)].to(phi.device)
+
+
+def transport_check(motor: str, R, settings: DPSettings, runs: int = 100, duration: float = 50.0):
+    """TransportDP's ceiling, and the transport its greedy controller achieves in the env over
+    `duration` tau from (0,0,0) towards (1000, 0) (the Fig. 4b protocol)."""
+    from ..envs import MotorEnv
+
+    env = MotorEnv(motor=motor, R=R, num_envs=runs, max_steps=None, seed=12345)
+    dp = TransportDP(env.params, motor, settings)
+    td = env.reset()
+    td["pose"] = torch.zeros(runs, 3)
+    goal = torch.tensor([1000.0, 0.0])
+    for _ in range(int(round(duration / env.params.t_c))):
+        d = goal - td["pose"][:, :2]
+        phi = td["pose"][:, 2] - torch.atan2(d[:, 1], d[:, 0])
+        td["action"] = dp.action(phi).to(td["pose"].dtype)
+        td = env.step(td)["next"]
+    x = td["pose"][:, 0] / (duration * env.params.v_max)
+    return dp, float(x.mean()), 1.96 * float(x.std()) / math.sqrt(runs)
+
+
 def main(argv=None):
     """Solve one DP table and check it: the value it predicts at the protocol's start against what
     the controller achieves in the env with fresh noise.
@@ -228,7 +296,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor")
     p.add_argument("--R", type=float, default=None)
-    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation", "localization"])
+    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation", "localization", "transport"])
     p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")
     p.add_argument("--duration", type=float, default=300.0, help="localization: steady state averaged, tau")
     p.add_argument("--goal", type=float, nargs=2, default=None, help="target from (0,0,0); default (20,20) "
@@ -239,6 +307,13 @@ def main(argv=None):
                        help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)}")
     a = p.parse_args(argv)
     given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    if a.task == "transport":
+        s = DPSettings(**{"w_levels": 41, "v_levels": 3, "samples": 2048, **given})
+        dp, achieved, ci = transport_check(a.motor, a.R, s, runs=100)
+        print(f"{a.motor} R={dp.params.R:g} transport: DP ceiling {dp.ceiling:.4f} v_max (360 headings, "
+              f"{dp.actions.shape[0]} actions, {s.samples} noise draws); its controller in the env, 100 runs, "
+              f"50 tau: {achieved:.4f} +- {ci:.4f}")
+        return
     if a.task == "localization":
         given = {"half_width": 6.0, "spacing": 0.125, "horizon": 3.0, "objective": "stay", **given}
     s = DPSettings(**given) if a.task == "timed_arrival" else DPSettings.navigation(**given)
