@@ -12,7 +12,8 @@ experiment: all         # all | policy_maps | local | free_space | localization 
 # Controllers compared in every figure: checkpoint paths / run dirs, shipped pretrained names
 # (mmtorchrl.list_pretrained()), or classical baselines baseline[:kind][@motor[_R<r>]] with kind
 # auto (steer/cone in free space, geodesic planner in maps, timed in timed_arrival) | steer | cone |
-# planner | timed. Default: the paper's line-up, full-control vs rotor R = 1, 3, 5 vs translator.
+# planner | timed | dp (dynamic programming, free space; mmtorchrl.eval.dp). Default: the paper's line-up,
+# full-control vs rotor R = 1, 3, 5 vs translator.
 policies:
   - baseline@full_control
   - baseline@rotor_R1
