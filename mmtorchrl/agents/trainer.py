@@ -7,6 +7,7 @@ on the fixed set, checkpoint.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import random
 import time
@@ -163,9 +164,10 @@ class Trainer:
         batch = self.replay.sample()
         t_sample = time.perf_counter() - t0
         self.loss.train()
+        coef = float(self.cfg.agent.preact_l2)
+        record = self.actor.module.recording_pre_activation() if coef else contextlib.nullcontext([])
         with torch.autocast(torch.device(self.device).type, dtype=torch.bfloat16,
-                            enabled=bool(self.cfg.agent.get("bf16", False))), \
-                self.actor.module.recording_pre_activation() as pre_activations:
+                            enabled=bool(self.cfg.agent.get("bf16", False))), record as pre_activations:
             out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
         value_loss = out["loss_qvalue"] if td3 else out["loss_value"]
@@ -177,7 +179,6 @@ class Trainer:
         total = value_loss
         if actor_step:
             total = total + out["loss_actor"]
-            coef = float(self.cfg.agent.preact_l2)
             if coef:
                 # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
                 # the loss's own actor forward on this batch (one, with grad); recomputed if not exactly one
