@@ -127,3 +127,13 @@ def test_transport_dp_ceiling_noise_free_is_one_and_with_noise_matches_its_contr
     dp, achieved, ci = transport_check("rotor", 1.0, DPSettings(samples=512, w_levels=21), runs=64, duration=20.0)
     assert 0.8 < dp.ceiling < 1.0
     assert achieved == pytest.approx(dp.ceiling, abs=0.02)  # the model is the env's step
+
+
+def test_command_line_bad_input_is_one_line():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "mmtorchrl.eval.dp", "--motor", "rotor", "--R", "-1"],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "error: motor.R: turning radius must be a finite number > 0, got -1.0"

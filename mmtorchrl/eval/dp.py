@@ -294,7 +294,7 @@ def main(argv=None):
     from .baselines import BaselinePolicy
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
-    p.add_argument("--motor", default="rotor")
+    p.add_argument("--motor", default="rotor", choices=["full_control", "rotor", "translator"])
     p.add_argument("--R", type=float, default=None)
     p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation", "localization", "transport"])
     p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")
@@ -358,4 +358,9 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    try:
+        main()
+    except ConfigError as e:  # bad input: one line, no traceback
+        sys.exit(f"error: {e}")
