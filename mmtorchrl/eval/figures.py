@@ -275,8 +275,12 @@ def _histogram_panels(hists, colours, path, writer, tag, xlabel, bins, vline=Non
     """One panel per policy (hists: (policy, variant, times)), one step histogram per variant."""
     plt = _plt()
     labels = list(dict.fromkeys(h[0] for h in hists))
-    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.0), squeeze=False)
-    for ax, label in zip(axes[0], labels):
+    ncol = min(len(labels), 4)  # rows of at most 4 panels
+    nrow = -(-len(labels) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 3.0 * nrow), squeeze=False)
+    for ax in axes.reshape(-1)[len(labels):]:
+        ax.set_visible(False)
+    for ax, label in zip(axes.reshape(-1), labels):
         mine = [h for h in hists if h[0] == label]
         vals = np.concatenate([_np(h[2]) for h in mine])
         vals = vals[np.isfinite(vals)]
