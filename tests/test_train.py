@@ -159,6 +159,35 @@ def test_behaviour_cloning_needs_demonstrations(tmp_path):
         Trainer(_cfg("agent.bc_weight=1.0"), run_dir=tmp_path)
 
 
+def test_demonstrations_from_the_dp_controller(tmp_path, monkeypatch):
+    """collector.demo_baseline=dp: the stored demo_action is the DP controller's clean action; an
+    unknown kind, or dp in a map, is a one-line error."""
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import BaselinePolicy
+    from mmtorchrl.eval.dp import DPPolicy, DPSettings
+    from mmtorchrl.physics.motors import ConfigError
+
+    small = DPSettings(half_width=12.0, spacing=0.5, samples=8)  # a quick table: the wiring is tested here
+    monkeypatch.setattr(DPSettings, "for_task", classmethod(lambda cls, task: small))
+
+    cfg = _cfg("motor=rotor", "motor.R=5", "task=timed_arrival", "collector.demo_frames=128",
+               "collector.demo_baseline=dp", "agent.bc_weight=1.0")
+    tr = Trainer(cfg, run_dir=tmp_path)
+    tr.run()
+    data = tr.replay[: len(tr.replay)]
+    d = data[data["demo"].reshape(-1) & ~data["relabelled"].reshape(-1)]
+    assert d.shape[0] > 0
+    dp = DPPolicy(tr.env, BaselinePolicy(tr.env, "steer"))
+    torch.testing.assert_close(d["demo_action"], dp(d.select("pose", "desired_goal", "time").clone())["action"])
+    with pytest.raises(ConfigError, match="collector.demo_baseline"):
+        Trainer(_cfg("collector.demo_frames=64", "collector.demo_baseline=oracle", "agent.bc_weight=1.0"),
+                run_dir=tmp_path / "b").run()
+    with pytest.raises(ConfigError, match="free_space"):
+        Trainer(_cfg("world=square_channel", "env.sensor_size=12", "agent.encoder=cnn_small",
+                     "collector.demo_frames=64", "collector.demo_baseline=dp", "agent.bc_weight=1.0"),
+                run_dir=tmp_path / "c").run()
+
+
 def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
     # numba's OpenMP layer shares torch's libgomp: launching it used to reset torch to one thread
     # per core, so two 1-thread trainings on two cores each spun a second thread (~10x slower)
