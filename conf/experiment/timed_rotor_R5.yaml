@@ -12,8 +12,9 @@ motor:
   R: 5.0
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
-  bc_weight: 1.0        # behaviour cloning on the demonstrations (TD3+BC style)
+  bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style)
 collector:
   total_frames: 600000
-  demo_frames: 50000    # first 50k frames by the dynamic-programming controller (baseline:dp, + OU noise 0.3),
-  demo_baseline: dp     # then BC towards its actions: 26.4% in the window vs 14.1% without (docs/RESULTS.md)
+  demo_frames: 100000   # first 100k frames by the dynamic-programming controller (baseline:dp, + OU noise 0.1),
+  demo_baseline: dp     # then BC towards its actions: 29.4% in the window vs 14.1% without (docs/TRAINING.md)
+  demo_noise: 0.1
