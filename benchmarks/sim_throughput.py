@@ -1,6 +1,7 @@
 """Simulator throughput: motor control-steps per second, MotorEnv vs a naive reference.
 
     python benchmarks/sim_throughput.py [--sizes 1 64 1024 16384] [--seconds 1.0] [--device cpu]
+    python benchmarks/sim_throughput.py --breakdown [--sizes 1024]   # where one MotorEnv.step goes
 
 For each N, in free space and in the square channel (sensor crop included), it times one
 MotorEnv.step (physics + sensor + reward) and, in the same run, a naive reference: the
@@ -76,19 +77,64 @@ def bench(world: str, n: int, seconds: float, device: str):
     return n / t_ours, n / t_kernel, n / t_ref
 
 
+def breakdown(world: str, n: int, seconds: float, device: str):
+    """Milliseconds per call of the parts of one MotorEnv.step, each timed on its own: the noise
+    draw, the rest of the physics step, the sensor crop, the reward function, the rest of _step
+    (tensordict, truncation, the action check) and TorchRL's EnvBase.step bookkeeping around _step."""
+    from mmtorchrl.physics.integrators import standard_normal
+
+    env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0)
+    td = env.reset()
+    g = torch.Generator(device=device).manual_seed(1)
+    td["action"] = torch.stack([torch.rand(n, generator=g, device=device) * 2 - 1,
+                                torch.ones(n, device=device)], -1)
+    for _ in range(20):  # motors spread out (in a channel: at the walls)
+        nxt = env.step(td)["next"]
+        nxt["action"] = td["action"]
+        td = nxt
+    pose, goal, time_ = td["pose"], td["desired_goal"], td["time"]
+    p = env.params
+    # free space draws 100 rotational + 2 summed translational normals per motor; a map 3 x 100
+    shape = (n, p.n_substeps) if env.prepared_map is None else (n, p.n_substeps, 3)
+    def best(fn):  # best of 5 blocks: the parts are differences of timings, so keep each one steady
+        return min(timed(fn, seconds / 5) for _ in range(5))
+
+    parts = {
+        "noise draw": best(lambda: standard_normal(*shape, generator=env.rng, device=device)),
+        "physics step": best(lambda: env.physics_step(pose, td["action"])),
+        "sensor crop": best(lambda: env.observe(pose)),
+        "reward function": best(lambda: env.goal_outcome(pose, goal, time_)),
+        "_step": best(lambda: env._step(td)),
+        "step": best(lambda: env.step(td)),
+    }
+    ms = {k: 1e3 * v for k, v in parts.items()}
+    rows = [("noise draw", ms["noise draw"]),
+            ("physics without the noise draw", ms["physics step"] - ms["noise draw"]),
+            ("sensor crop", ms["sensor crop"]), ("reward function", ms["reward function"]),
+            ("rest of MotorEnv._step", ms["_step"] - ms["physics step"] - ms["sensor crop"] - ms["reward function"]),
+            ("EnvBase.step bookkeeping", ms["step"] - ms["_step"])]
+    print(f"{world}, N = {n}: MotorEnv.step {ms['step']:.3f} ms ({n / parts['step']:,.0f} motor-steps/s)")
+    for name, t in rows:
+        print(f"  {name:<32}{t:>8.3f} ms {100 * t / ms['step']:>5.0f}%")
+    return dict(rows)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 16384])
+    ap.add_argument("--sizes", type=int, nargs="+", default=None, help="default 1 64 1024 16384 (--breakdown: 1024)")
     ap.add_argument("--worlds", nargs="+", default=["free_space", "square_channel"])
     ap.add_argument("--seconds", type=float, default=1.0, help="timing budget per measurement")
     ap.add_argument("--device", default="cpu")
+    ap.add_argument("--breakdown", action="store_true", help="time the parts of one step instead (default N 1024)")
     args = ap.parse_args(argv)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {args.device}")
+    if args.breakdown:
+        return [breakdown(w, n, args.seconds, args.device) for w in args.worlds for n in (args.sizes or [1024])]
     print(f"{'world':<15}{'N':>7}{'MotorEnv.step/s':>17}{'kernels/s':>12}{'reference/s':>13}"
           f"{'env/ref':>9}{'kern/ref':>9}")
     rows = []
     for world in args.worlds:
-        for n in args.sizes:
+        for n in args.sizes or [1, 64, 1024, 16384]:
             ours, kern, ref = bench(world, n, args.seconds, args.device)
             rows.append((world, n, ours, kern, ref))
             print(f"{world:<15}{n:>7}{ours:>17,.0f}{kern:>12,.0f}{ref:>13,.0f}{ours / ref:>8.1f}x{kern / ref:>8.1f}x",

@@ -17,6 +17,15 @@ def test_sim_throughput_runs():
     assert len(rows) == 2 and all(min(r[2:]) > 0 for r in rows)
 
 
+def test_sim_throughput_breakdown_covers_the_step():
+    out = _load("sim_throughput").main(["--breakdown", "--sizes", "8", "--seconds", "0.01"])
+    assert len(out) == 2  # free space, square channel
+    for parts in out:
+        assert list(parts) == ["noise draw", "physics without the noise draw", "sensor crop", "reward function",
+                               "rest of MotorEnv._step", "EnvBase.step bookkeeping"]
+        assert parts["noise draw"] > 0 and parts["sensor crop"] > 0 and parts["reward function"] > 0
+
+
 def test_update_cost_runs_every_variant_and_restores_the_trainer():
     from mmtorchrl.agents.networks import Actor
 
