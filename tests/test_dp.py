@@ -137,3 +137,16 @@ def test_command_line_bad_input_is_one_line():
                        capture_output=True, text=True)
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert r.stderr.strip().splitlines()[-1] == "error: motor.R: turning radius must be a finite number > 0, got -1.0"
+
+
+def test_evaluate_passes_dp_settings_to_baseline_dp():
+    from mmtorchrl.eval.protocols import resolve_policies
+
+    (entry,) = resolve_policies(["baseline:dp@full_control"], dp_params=dict(objective="stay", half_width=3.0,
+                                                                             spacing=0.5, samples=4))
+    assert entry.label == "full-control (DP)"
+    env = MotorEnv(motor="full_control", task="localization", num_envs=2)
+    pol = entry.make(env)
+    assert pol.table.stay and pol.table.s.half_width == 3.0 and pol.table.s.spacing == 0.5
+    with pytest.raises(ConfigError, match="dp: unknown"):
+        resolve_policies(["baseline:dp@rotor_R5"], dp_params=dict(grid=1.0))

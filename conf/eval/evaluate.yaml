@@ -31,6 +31,14 @@ baseline:               # BaselineParams for every baseline; null = the tuned de
   wall_penalty: null    # planner: edge cost x (1 + p * max(0, 3.5 - clearance)) (0.0)
   d_hold: null          # timed full-control/translator: wait this far from the target (3.5 a)
   loiter_margin: null   # timed rotor: keep >= 1 + R + margin from the target while waiting (2.0 a)
+dp:                     # baseline:dp table (mmtorchrl.eval.dp.DPSettings); null = the task's default
+  objective: null       # auto (timed in timed_arrival, else arrive) | arrive | stay (sigma, e.g. for localization)
+  half_width: null      # grid of motor-frame targets +-h a (30 timed, 14 otherwise)
+  spacing: null         # grid spacing, a (0.4 timed, 0.25 otherwise)
+  samples: null         # noise draws shared by all states and actions (48)
+  w_levels: null        # levels of w' (9)
+  v_levels: null        # levels of v' (5)
+  horizon: null         # untimed look-ahead, tau (4)
 device: cpu             # cpu | cuda: envs and policies run there
 seed: 0                 # seeds every env (each protocol offsets it); same seed -> same JSON
 backend: auto           # obstacle integrator on CPU: auto | numba | torch

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import csv
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import torch
@@ -56,7 +56,9 @@ def motor_label(motor: str, R) -> str:
     return f"rotor R={R:g}" if motor == "rotor" else motor.replace("_", "-")
 
 
-def resolve_policy(spec, device="cpu", default_motor: str = "full_control", baseline_params=None) -> PolicyEntry:
+def resolve_policy(spec, device="cpu", default_motor: str = "full_control", baseline_params=None,
+                   dp_params=None) -> PolicyEntry:
+    """dp_params: DPSettings fields overriding the task's default table of `baseline:dp`."""
     spec = str(spec)
     if spec.startswith("baseline"):
         kind, motor, R = parse_baseline(spec)
@@ -66,7 +68,13 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
         meta = dict(motor=motor, R=R, world=None, task=None, W=30, lam=None, kind="baseline")
 
         def make(env, kind_override=None, _kind=kind):
-            return make_baseline(env, kind_override or _kind, **params)
+            k = kind_override or _kind
+            dp = None
+            if k == "dp" and dp_params:
+                from .dp import DPSettings
+
+                dp = replace(DPSettings.for_task(env.task.name), **dp_params)
+            return make_baseline(env, k, dp_settings=dp, **params)
 
         label = f"{motor_label(motor, R)} ({'DP' if kind == 'dp' else 'baseline'})"
         return PolicyEntry(spec, label, meta, make, True, dict(kind=kind))
@@ -84,10 +92,16 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
                        lambda env, kind_override=None: policy)
 
 
-def resolve_policies(specs, device="cpu", baseline_params=None) -> list:
+def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) -> list:
     if isinstance(specs, str):
         specs = [specs]
-    entries = [resolve_policy(s, device, baseline_params=baseline_params) for s in specs]
+    if dp_params:
+        from .dp import DPSettings
+
+        unknown = set(dp_params) - set(DPSettings.__dataclass_fields__)
+        if unknown:
+            raise ConfigError(f"dp: unknown {sorted(unknown)}; allowed: {', '.join(DPSettings.__dataclass_fields__)}")
+    entries = [resolve_policy(s, device, baseline_params=baseline_params, dp_params=dp_params) for s in specs]
     if not entries:
         raise ConfigError("policies: give at least one policy (a checkpoint, a pretrained name or baseline[...])")
     labels = [e.label for e in entries]

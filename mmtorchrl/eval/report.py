@@ -43,7 +43,10 @@ def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     bp = cfg.get("baseline")
     bparams = OmegaConf.to_container(bp) if OmegaConf.is_config(bp) else dict(bp or {})
     bparams = {k: v for k, v in bparams.items() if v is not None}  # null: the tuned default
-    entries = resolve_policies(policies, cfg.device, baseline_params=bparams)
+    dp = cfg.get("dp")
+    dparams = OmegaConf.to_container(dp) if OmegaConf.is_config(dp) else dict(dp or {})
+    dparams = {k: v for k, v in dparams.items() if v is not None}  # null: the task's default table
+    entries = resolve_policies(policies, cfg.device, baseline_params=bparams, dp_params=dparams)
     st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
                   backend=str(cfg.get("backend", "auto")))
     writer = None
@@ -59,6 +62,7 @@ def evaluate(cfg: DictConfig, out_dir: str) -> dict:
             doc = dict(experiment=name, seed=st.seed, device=st.device, torch=torch.__version__,
                        policies=[dict(label=e.label, spec=e.spec, meta=e.meta) for e in entries],
                        baseline_params=asdict(replace(BaselineParams(), **bparams)),
+                       dp_params=dparams,
                        protocol=OmegaConf.to_container(cfg.evaluate[name], resolve=True), figures=figs)
             path = os.path.join(exp_dir, "results.json")
             with open(path, "w") as f:
