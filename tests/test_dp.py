@@ -148,5 +148,12 @@ def test_evaluate_passes_dp_settings_to_baseline_dp():
     env = MotorEnv(motor="full_control", task="localization", num_envs=2)
     pol = entry.make(env)
     assert pol.table.stay and pol.table.s.half_width == 3.0 and pol.table.s.spacing == 0.5
+    # "stay" alone: the grid follows the env's noise (diffusion per step l = sqrt(2 D_t t_c))
+    (entry,) = resolve_policies(["baseline:dp@rotor_R1"], dp_params=dict(objective="stay", samples=4))
+    quiet = MotorEnv(motor="rotor", R=1.0, task="localization", num_envs=1, lam=0.05)
+    ell = math.sqrt(2 * quiet.params.D_t * quiet.params.t_c)
+    assert ell < 0.5 and entry.make(quiet).table.s.half_width == 6.0
+    loud = DPSettings.stay(MotorEnv(motor="rotor", R=1.0, num_envs=1, lam=1.939).params)
+    assert loud.half_width == pytest.approx(12 * math.sqrt(2 * 1.939 ** 2 * 400 * 0.1 * 0.1), rel=1e-6)
     with pytest.raises(ConfigError, match="dp: unknown"):
         resolve_policies(["baseline:dp@rotor_R5"], dp_params=dict(grid=1.0))

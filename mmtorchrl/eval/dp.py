@@ -58,6 +58,15 @@ class DPSettings:
     def for_task(cls, task: str) -> "DPSettings":
         return cls() if task == "timed_arrival" else cls.navigation()
 
+    @classmethod
+    def stay(cls, params, **kw) -> "DPSettings":
+        """Objective "stay" (sigma) with a grid scaled to the noise: l = sqrt(2 D_t t_c) is the
+        diffusion per axis in one step; the grid spans +-max(6a, 12 l) with spacing max(0.125a, l / 4)
+        (+-6a at 0.137a for lambda = 0.194; the same ~9k nodes at every lambda), 3 tau horizon."""
+        ell = math.sqrt(2.0 * params.D_t * params.t_c) if params.translational_noise else 0.0
+        return cls(**{"half_width": max(6.0, 12.0 * ell), "spacing": max(0.125, ell / 4.0), "horizon": 3.0,
+                      "objective": "stay", **kw})
+
 
 def action_grid(motor: str, s: DPSettings) -> torch.Tensor:
     """(A, action_dim) normalised actions the DP chooses among."""

@@ -73,7 +73,10 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
             if k == "dp" and dp_params:
                 from .dp import DPSettings
 
-                dp = replace(DPSettings.for_task(env.task.name), **dp_params)
+                if dp_params.get("objective") == "stay":  # a grid scaled to the env's noise unless given
+                    dp = DPSettings.stay(env.params, **dp_params)
+                else:
+                    dp = replace(DPSettings.for_task(env.task.name), **dp_params)
             return make_baseline(env, k, dp_settings=dp, **params)
 
         label = f"{motor_label(motor, R)} ({'DP' if kind == 'dp' else 'baseline'})"
