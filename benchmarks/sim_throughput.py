@@ -37,12 +37,19 @@ def timed(fn, seconds: float, min_reps: int = 2) -> float:
     return (time.perf_counter() - t0) / reps
 
 
-def bench(world: str, n: int, seconds: float, device: str):
+def driven_env(world: str, n: int, device: str):
+    """Full-control env of n motors after reset, with a fixed random turn and full speed as the
+    action; also the generator that drew it (the reference draws its noise from it)."""
     env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0)
     td = env.reset()
     g = torch.Generator(device=device).manual_seed(1)
     td["action"] = torch.stack([torch.rand(n, generator=g, device=device) * 2 - 1,
                                 torch.ones(n, device=device)], -1)
+    return env, td, g
+
+
+def bench(world: str, n: int, seconds: float, device: str):
+    env, td, g = driven_env(world, n, device)
     state = {"td": td}
 
     def ours():
@@ -83,11 +90,7 @@ def breakdown(world: str, n: int, seconds: float, device: str):
     (tensordict, truncation, the action check) and TorchRL's EnvBase.step bookkeeping around _step."""
     from mmtorchrl.physics.integrators import standard_normal
 
-    env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0)
-    td = env.reset()
-    g = torch.Generator(device=device).manual_seed(1)
-    td["action"] = torch.stack([torch.rand(n, generator=g, device=device) * 2 - 1,
-                                torch.ones(n, device=device)], -1)
+    env, td, _ = driven_env(world, n, device)
     for _ in range(20):  # motors spread out (in a channel: at the walls)
         nxt = env.step(td)["next"]
         nxt["action"] = td["action"]

@@ -4,27 +4,20 @@ import math
 
 import pytest
 import torch
-from tensordict import TensorDict
 
 from mmtorchrl import ConfigError
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
 from mmtorchrl.eval.dp import DPPolicy, DPSettings, GridValue, action_grid
+from mmtorchrl.eval.protocols import rollout, start_state
 
 SMALL = DPSettings(half_width=12.0, spacing=0.5, samples=16)
 
 
 def _run(env, pol, goal, steps):
-    n = env.num_envs
-    td = env.reset(TensorDict(pose=torch.zeros(n, 3), desired_goal=torch.tensor([goal]).expand(n, 2),
-                              batch_size=[n]))
-    first = torch.full((n,), math.nan)
-    for k in range(steps):
-        td = env.step(pol(td))
-        hit = first.isnan() & td["next", "terminated"].reshape(-1)
-        first[hit] = (k + 1) * env.params.t_c
-        td = td["next"]
-    return first
+    """First arrival (N,) from (0,0,0) towards `goal` over `steps` control steps."""
+    td = start_state(env, torch.zeros(3), torch.tensor(goal))
+    return rollout(env, pol, td, steps, record_every=None, progress=False)["first_arrival"]
 
 
 def test_grid_reads_nodes_exactly_and_interpolates_bilinearly():
@@ -104,12 +97,10 @@ def test_stay_objective_keeps_the_motor_at_the_target_as_predicted():
     s = DPSettings(half_width=4.0, spacing=0.25, samples=48, horizon=1.0, objective="stay")
     pol = DPPolicy(env, BaselinePolicy(env, "steer"), s)
     pred = -pol.table.predicted_value(torch.zeros(1, 2)).item()  # sum of t_c * distance over 10 steps
-    g = torch.zeros(500, 2)
-    td = env.reset(TensorDict(pose=torch.zeros(500, 3), desired_goal=g, batch_size=[500]))
-    total = 0.0
-    for _ in range(10):
-        td = env.step(pol(td))["next"]
-        total += 0.1 * (td["pose"][:, :2] - g).norm(dim=-1).mean().item()
+    dist = []
+    rollout(env, pol, start_state(env, torch.zeros(3), torch.zeros(2)), 10, record_every=None,
+            on_step=lambda k, td, d: dist.append(d.mean().item()), progress=False)
+    total = 0.1 * sum(dist)
     assert total == pytest.approx(pred, rel=0.1)
     assert total / 1.0 < 1.0  # mean distance over the horizon, in a
     with pytest.raises(ConfigError, match="objective"):

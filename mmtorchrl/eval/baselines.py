@@ -332,7 +332,7 @@ def parse_baseline(spec: str):
     return kind, motor, R
 
 
-def make_baseline(env, kind: str = "auto", progress: bool = False, dp_settings=None, **params):
+def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     """Baseline bound to `env`; params override BaselineParams fields. kind "dp": the dynamic-
     programming controller of `mmtorchrl.eval.dp` (free space), with the steer/cone rule as fallback."""
     unknown = set(params) - set(BaselineParams.__dataclass_fields__)
@@ -343,5 +343,5 @@ def make_baseline(env, kind: str = "auto", progress: bool = False, dp_settings=N
         from .dp import DPPolicy
 
         fallback = BaselinePolicy(env, "steer", replace(BaselineParams(), **params))
-        return DPPolicy(env, fallback, dp_settings, progress=progress)
+        return DPPolicy(env, fallback, dp_settings)
     return BaselinePolicy(env, kind, replace(BaselineParams(), **params))

@@ -67,6 +67,26 @@ class DPSettings:
         return cls(**{"half_width": max(6.0, 12.0 * ell), "spacing": max(0.125, ell / 4.0), "horizon": 3.0,
                       "objective": "stay", **kw})
 
+    @classmethod
+    def resolve(cls, task: str, params, **given) -> "DPSettings":
+        """The table for `task` with the `given` fields: objective "stay" starts from `stay(params)`,
+        anything else from `for_task(task)`."""
+        if given.get("objective") == "stay":
+            return cls.stay(params, **given)
+        return dataclasses.replace(cls.for_task(task), **given)
+
+
+def one_step(params, motor: str, actions: torch.Tensor, samples: int, seed: int, dtype=torch.float32) -> torch.Tensor:
+    """New pose (A, M, 3) after one env physics step from pose (0, 0, 0) for every action (A, dim)
+    and each of M fixed noise draws (the same draws for every action)."""
+    A = actions.shape[0]
+    g = torch.Generator().manual_seed(seed)
+    noise = torch.randn(samples, params.n_substeps, 3, generator=g, dtype=dtype)
+    a = actions.to(dtype)[:, None, :].expand(A, samples, -1).reshape(A * samples, -1)
+    w, v = action_to_controls(motor, a, params.v_max, params.w_max)
+    pose = free_space_step(torch.zeros(A * samples, 3, dtype=dtype), w, v, params, noise=noise.repeat(A, 1, 1))
+    return pose.reshape(A, samples, 3)
+
 
 def action_grid(motor: str, s: DPSettings) -> torch.Tensor:
     """(A, action_dim) normalised actions the DP chooses among."""
@@ -128,20 +148,10 @@ class DPTable:
             self.T = int(round(settings.horizon / self.t_c))
         self.Q = self._solve(params, progress)
 
-    def _outcomes(self, params):
-        """New pose (A, M, 3) after one step from (0, 0, 0) per action and fixed noise draw."""
-        A, M = self.actions.shape[0], self.s.samples
-        g = torch.Generator().manual_seed(self.s.seed)
-        noise = torch.randn(M, params.n_substeps, 3, generator=g)
-        a = self.actions[:, None, :].expand(A, M, -1).reshape(A * M, -1)
-        w, v = action_to_controls(self.motor, a, params.v_max, params.w_max)
-        pose = free_space_step(torch.zeros(A * M, 3), w, v, params, noise=noise.repeat(A, 1, 1))
-        return pose.reshape(A, M, 3)
-
     def _solve(self, params, progress: bool) -> torch.Tensor:
         from tqdm.auto import tqdm
 
-        new = self._outcomes(params)
+        new = one_step(params, self.motor, self.actions, self.s.samples, self.s.seed)
         nodes = self.grid.nodes  # (ns, 2)
         d = nodes[:, None, None, :] - new[None, :, :, :2]  # (ns, A, M, 2) target - new position
         dist = d.norm(dim=-1)
@@ -229,18 +239,12 @@ class TransportDP:
                  iters: int = 2000):
         self.motor, self.params = motor, params
         self.actions = action_grid(motor, settings)
-        A, M = self.actions.shape[0], settings.samples
         self.phi = torch.linspace(-math.pi, math.pi, phis + 1)[:-1]
-        g = torch.Generator().manual_seed(settings.seed)
-        noise = torch.randn(M, params.n_substeps, 3, generator=g, dtype=torch.float64)
-        a = self.actions.to(torch.float64)[:, None, :].expand(A, M, -1).reshape(-1, self.actions.shape[1])
-        w, v = action_to_controls(motor, a, params.v_max, params.w_max)
         # one step from heading 0 per action and draw; from heading phi it is the same step rotated by phi.
         # Translational noise is left out: it adds exactly zero mean progress and does not touch the
         # heading, but a finite sample of it would bias the gain (0.52a per axis per step)
         quiet = dataclasses.replace(params, translational_noise=False)
-        step = free_space_step(torch.zeros(A * M, 3, dtype=torch.float64), w, v, quiet,
-                               noise=noise.repeat(A, 1, 1)).reshape(1, A, M, 3)
+        step = one_step(quiet, motor, self.actions, settings.samples, settings.seed, torch.float64)[None]
         ph = self.phi.to(torch.float64)[:, None, None]
         gain = torch.cos(ph) * step[..., 0] - torch.sin(ph) * step[..., 1]  # progress along +x (the target)
         u = (ph + step[..., 2] + math.pi) / (2 * math.pi) * phis  # next heading on the periodic grid
@@ -299,10 +303,9 @@ def main(argv=None):
     import argparse
     import time
 
-    from tensordict import TensorDict
-
     from ..envs import MotorEnv
     from .baselines import BaselinePolicy
+    from .protocols import rollout, start_state, steps_for
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor", choices=["full_control", "rotor", "translator"])
@@ -325,38 +328,32 @@ def main(argv=None):
               f"{dp.actions.shape[0]} actions, {s.samples} noise draws); its controller in the env, 100 runs, "
               f"50 tau: {achieved:.4f} +- {ci:.4f}")
         return
-    if a.task == "localization":
-        given = {"half_width": 6.0, "spacing": 0.125, "horizon": 3.0, "objective": "stay", **given}
-    s = DPSettings(**given) if a.task == "timed_arrival" else DPSettings.navigation(**given)
+    if a.task == "localization":  # "stay" on a fixed grid (the figures in docs/RESULTS.md)
+        given = {"half_width": 6.0, "spacing": 0.125, "objective": "stay", **given}
     goal = a.goal or ([20.0, 20.0] if a.task == "timed_arrival" else [10.0, 0.0])
     env = MotorEnv(motor=a.motor, R=a.R, task=a.task, num_envs=a.runs, max_steps=None, seed=12345, lam=a.lam)
+    s = DPSettings.resolve(a.task, env.params, **given)
     t0 = time.perf_counter()
     pol = DPPolicy(env, BaselinePolicy(env, "steer"), s, progress=True)
     solve_s = time.perf_counter() - t0
-    g = torch.tensor([goal]).expand(a.runs, 2)
     pred = float(pol.table.predicted_value(torch.tensor([goal]))[0])
-    td = env.reset(TensorDict(pose=torch.zeros(a.runs, 3), desired_goal=g, batch_size=[a.runs]))
+    td = start_state(env, torch.zeros(3), torch.tensor(goal))
     print(f"{a.motor} R={env.params.R:g} {a.task} lam={env.params.lam:.3f}, goal {goal}; {s}; solved in {solve_s:.0f} s")
     if a.task == "localization":
-        warm, steps = int(round(50.0 / env.params.t_c)), int(round(a.duration / env.params.t_c))
+        warm, steps = steps_for(50.0), steps_for(a.duration)
         acc = torch.zeros(a.runs)
-        for k in range(warm + steps):
-            td = env.step(pol(td))["next"]
+
+        def on_step(k, td, d):
             if k >= warm:
-                acc += (td["pose"][:, :2] - g).norm(dim=-1)
+                acc.add_(d)
+
+        rollout(env, pol, td, warm + steps, record_every=None, on_step=on_step, progress=False)
         sig = acc / steps
         print(f"sigma = {float(sig.mean()):.3f} a (+- {1.96 * float(sig.std()) / math.sqrt(a.runs):.3f}) over "
               f"{a.runs} motors, {a.duration:g} tau; table's predicted mean distance over its horizon from the "
               f"target itself {-float(pol.table.predicted_value(torch.zeros(1, 2))[0]) / s.horizon:.3f} a")
         return
-    first = torch.full((a.runs,), math.nan)
-    for k in range(300):
-        td = env.step(pol(td))
-        hit = first.isnan() & td["next", "terminated"].reshape(-1)
-        first[hit] = (k + 1) * env.params.t_c
-        td = td["next"]
-        if not first.isnan().any():
-            break
+    first = rollout(env, pol, td, 300, record_every=None, stop_on_arrival=True, progress=False)["first_arrival"]
     ok = ~first.isnan()
     if a.task == "timed_arrival":
         early = float((first[ok] < env.task.T_c - 1e-6).sum()) / a.runs

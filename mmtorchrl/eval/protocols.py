@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import csv
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable
 
 import torch
@@ -73,10 +73,7 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
             if k == "dp" and dp_params:
                 from .dp import DPSettings
 
-                if dp_params.get("objective") == "stay":  # a grid scaled to the env's noise unless given
-                    dp = DPSettings.stay(env.params, **dp_params)
-                else:
-                    dp = replace(DPSettings.for_task(env.task.name), **dp_params)
+                dp = DPSettings.resolve(env.task.name, env.params, **dp_params)
             return make_baseline(env, k, dp_settings=dp, **params)
 
         label = f"{motor_label(motor, R)} ({'DP' if kind == 'dp' else 'baseline'})"

@@ -35,17 +35,19 @@ def _headline_scalars(writer, name, figs):
                     writer.add_scalar(f"eval/{name}/{fig}/{label}", item["mean"], k)
 
 
+def _given(node) -> dict:
+    """The non-null fields of a config node (a DictConfig, a dict or None)."""
+    d = OmegaConf.to_container(node) if OmegaConf.is_config(node) else dict(node or {})
+    return {k: v for k, v in d.items() if v is not None}
+
+
 def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
     names = experiment_names(OmegaConf.to_container(cfg.experiment) if OmegaConf.is_config(cfg.experiment)
                              else cfg.experiment)
     policies = OmegaConf.to_container(cfg.policies) if OmegaConf.is_config(cfg.policies) else cfg.policies
-    bp = cfg.get("baseline")
-    bparams = OmegaConf.to_container(bp) if OmegaConf.is_config(bp) else dict(bp or {})
-    bparams = {k: v for k, v in bparams.items() if v is not None}  # null: the tuned default
-    dp = cfg.get("dp")
-    dparams = OmegaConf.to_container(dp) if OmegaConf.is_config(dp) else dict(dp or {})
-    dparams = {k: v for k, v in dparams.items() if v is not None}  # null: the task's default table
+    bparams = _given(cfg.get("baseline"))  # null: the tuned default
+    dparams = _given(cfg.get("dp"))  # null: the task's default table
     entries = resolve_policies(policies, cfg.device, baseline_params=bparams, dp_params=dparams)
     st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
                   backend=str(cfg.get("backend", "auto")))
