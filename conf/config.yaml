@@ -19,6 +19,7 @@ env:
   sensor_size: 30       # W of the oriented W x W sensor crop (>= 2)
   device: cpu           # cpu or cuda
   seed: 0               # seeds the env's generator (and everything else in train.py)
+  min_target_distance: null  # smallest start-target distance of training episodes (null = task.threshold)
   backend: auto         # obstacle integrator on CPU: auto (numba if installed) | numba | torch
 
 # Training loop (train.py -> mmtorchrl.agents.trainer): curriculum, evaluation, logging, checkpoints.

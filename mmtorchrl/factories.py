@@ -41,6 +41,7 @@ def make_env(cfg, **overrides):
         device=_get(cfg, "env.device", "cpu"),
         seed=_get(cfg, "env.seed", 0),
         backend=_get(cfg, "env.backend", "auto"),
+        min_target_distance=_get(cfg, "env.min_target_distance", None),
     )
     kw.update(overrides)
     return MotorEnv(**kw)

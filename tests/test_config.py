@@ -73,6 +73,8 @@ BAD = [
     (dict(max_steps=0), "env.max_steps", ">= 1"),
     (dict(device="tpu"), "env.device", "cpu"),
     (dict(backend="fortran"), "env.backend", "auto, torch, numba"),
+    (dict(min_target_distance=0.5), "env.min_target_distance", ">= the arrival threshold"),
+    (dict(min_target_distance=float("nan")), "env.min_target_distance", ">= the arrival threshold"),
 ]
 
 

@@ -109,6 +109,17 @@ def test_reset_samples_valid_starts_and_goals_within_max_distance(world):
     assert not td["done"].any()
 
 
+def test_min_target_distance_keeps_targets_far():
+    env = MotorEnv(motor="full_control", num_envs=512, seed=3, min_target_distance=60.0, max_target_distance=90.0)
+    td = env.reset()
+    d = (td["desired_goal"] - td["pose"][:, :2]).norm(dim=-1)
+    assert (d >= 60.0 - 1e-4).all() and (d <= 90.0 + 1e-4).all() and d.std() > 5.0
+    env.max_target_distance = 10.0  # below the minimum: every target at the minimum
+    d = env.reset()["desired_goal"].norm(dim=-1)  # free space starts at the origin
+    assert torch.allclose(d, torch.full_like(d, 60.0), atol=1e-3)
+    assert MotorEnv(num_envs=1).min_target_distance == 1.0  # default: the arrival threshold
+
+
 def test_partial_reset_only_touches_masked_envs():
     env = MotorEnv(motor="full_control", world="square_channel", num_envs=6, seed=0)
     td = env.reset()

@@ -67,6 +67,7 @@ class MotorEnv(EnvBase):
         T_c: float = 5.0,
         target_range: float = 30.0,
         max_target_distance: float | None = None,
+        min_target_distance: float | None = None,
         backend: str = "auto",
     ):
         if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
@@ -101,6 +102,7 @@ class MotorEnv(EnvBase):
         self.periodic = periodic
         self.world_size = world_size(self._omap)
         self._max_target_distance = float(self.world_size if max_target_distance is None else max_target_distance)
+        self.min_target_distance = min_target_distance
         self._make_specs()
         self.rng = torch.Generator(device=device)
         self.set_seed(0 if seed is None else seed)
@@ -132,6 +134,22 @@ class MotorEnv(EnvBase):
 
     def set_max_target_distance(self, value: float):
         self.max_target_distance = value
+
+    @property
+    def min_target_distance(self) -> float:
+        """Smallest start-target distance drawn at reset (default: the arrival threshold). Raising it
+        makes chance arrivals rare: the setting where hindsight relabelling matters."""
+        return self._min_target_distance
+
+    @min_target_distance.setter
+    def min_target_distance(self, value: float | None):
+        if value is None:
+            value = self.task.threshold
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+                and value >= self.task.threshold):
+            raise ConfigError(f"env.min_target_distance: must be a finite number >= the arrival threshold "
+                              f"({self.task.threshold}) or null, got {value!r}")
+        self._min_target_distance = float(value)
 
     @property
     def meta(self) -> dict:
@@ -199,7 +217,7 @@ class MotorEnv(EnvBase):
         pose = torch.zeros(n, 3, device=dev)
         goal = torch.zeros(n, 2, device=dev)
         if idx.numel():
-            p, g = sample_start_goal(idx.numel(), self._omap, self._max_target_distance, self.task.threshold,
+            p, g = sample_start_goal(idx.numel(), self._omap, self._max_target_distance, self._min_target_distance,
                                      self.rng, dev)
             pose[idx], goal[idx] = p, g
         if tensordict is not None and (set_state or mask is None):
