@@ -296,6 +296,7 @@ def main(argv=None):
 
         python -m mmtorchrl.eval.dp --motor rotor --R 5 --task timed_arrival [--spacing 0.25 ...]
         python -m mmtorchrl.eval.dp --motor full_control --task localization --lam 0.194
+        python -m mmtorchrl.eval.dp --motor translator --task channel_transport --world cross_channel
 
     localization: objective "stay" on a +-6a grid at 0.125a (3 tau horizon) unless given, and
     sigma measured as in Fig. 4c (50 tau warm-up, then the mean distance over --duration tau).
@@ -310,7 +311,11 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor", choices=["full_control", "rotor", "translator"])
     p.add_argument("--R", type=float, default=None)
-    p.add_argument("--task", default="timed_arrival", choices=["timed_arrival", "navigation", "localization", "transport"])
+    p.add_argument("--task", default="timed_arrival",
+                   choices=["timed_arrival", "navigation", "localization", "transport", "channel_transport"])
+    p.add_argument("--world", default="square_channel", choices=["square_channel", "cross_channel"],
+                   help="channel_transport: the periodic channel (mmtorchrl.eval.dp_channel)")
+    p.add_argument("--headings", type=int, default=None, help="channel_transport: theta nodes (default 24)")
     p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")
     p.add_argument("--duration", type=float, default=300.0, help="localization: steady state averaged, tau")
     p.add_argument("--goal", type=float, nargs=2, default=None, help="target from (0,0,0); default (20,20) "
@@ -321,6 +326,20 @@ def main(argv=None):
                        help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)}")
     a = p.parse_args(argv)
     given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    if a.task == "channel_transport":
+        from .dp_channel import ChannelDPSettings, channel_transport_check
+
+        kw = {k: v for k, v in given.items() if k in ChannelDPSettings.__dataclass_fields__}
+        if a.headings is not None:
+            kw["headings"] = a.headings
+        cs = ChannelDPSettings(**kw)
+        t0 = time.perf_counter()
+        dp, achieved, ci = channel_transport_check(a.motor, a.R, a.world, cs, runs=100, progress=True)
+        print(f"{a.motor} R={dp.params.R:g} {a.world} transport: DP table's gain {dp.ceiling:.4f} v_max "
+              f"({dp.nodes.shape[0]} nodes = {dp.nx} x {dp.ny} x {dp.K}, {dp.actions.shape[0]} actions, {cs.samples} "
+              f"draws, {dp.iterations} sweeps, {time.perf_counter() - t0:.0f} s); its controller in the env, "
+              f"100 runs, 50 tau from (14, 5, 0): {achieved:.4f} +- {ci:.4f}")
+        return
     if a.task == "transport":
         s = DPSettings(**{"w_levels": 41, "v_levels": 3, "samples": 2048, **given})
         dp, achieved, ci = transport_check(a.motor, a.R, s, runs=100)

@@ -1,0 +1,194 @@
+"""Transport ceiling in an unbounded (periodic) channel: average-reward dynamic programming over
+the motor's pose in one period of the channel (`python -m mmtorchrl.eval.dp --task channel_transport`).
+
+Fig. 5e measures how far a motor gets along the channel axis +y in 50 tau. In the periodic channel
+the problem is the same in every period, so its state is the pose (x, y mod P, theta) in one period
+P of the map, and the best long-run speed along +y is the gain of an average-reward Markov decision
+process on a grid over that box:
+
+- nodes: x over the channel's width and y over one period at `spacing`, `headings` headings; a node
+  where a motor does not fit (closer than 2a to an obstacle pixel) stands for the nearest point where
+  it does;
+- transitions: one env physics step (`channel_step`, obstacle repulsion and hard walls included)
+  from every node for every action and each of `samples` fixed noise draws, taken in antithetic
+  pairs (xi, -xi: the draws' translational noise sums to exactly zero, so a small sample does not
+  bias the progress); the next pose is read back by trilinear interpolation (x clamped to the
+  map, y and theta periodic);
+- reward: the progress along +y of the step, in units of v_max t_c;
+- relative value iteration gives the gain (the ceiling, in v_max, up to the grids and the noise
+  sample) and a bias table h; the controller (`ChannelDPPolicy`) is greedy on one step of the real
+  physics from the motor's actual pose: for each action it simulates the same draws and picks the
+  largest mean progress + h(next pose).
+
+It is a classical controller with full state (the pose), not an observation-only agent, and it
+only knows "go along +y": it is the bar for Fig. 5e's transport, not for reaching a target.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from ..physics.integrators import standard_normal
+from ..physics.maps import CONTACT
+from ..physics.motors import ConfigError, action_to_controls
+from ..physics.obstacles import channel_step
+from .dp import action_grid
+
+
+@dataclass(frozen=True)
+class ChannelDPSettings:
+    spacing: float = 0.5  # a, grid spacing in x and y
+    headings: int = 24  # theta nodes over [-pi, pi)
+    samples: int = 8  # noise draws per (node, action), in antithetic pairs
+    w_levels: int = 5  # w' in linspace(-1, 1, w_levels) (full_control, rotor)
+    v_levels: int = 5  # v' in linspace(0, 1, v_levels) (full_control, translator)
+    iters: int = 3000  # relative value iteration: at most this many sweeps
+    tol: float = 1e-6  # stop when the bias table changes by less than this (in v_max t_c)
+    seed: int = 0
+
+    def __post_init__(self):
+        if not (self.spacing > 0 and self.headings >= 4 and self.samples >= 2 and self.samples % 2 == 0):
+            raise ConfigError(f"channel dp: spacing > 0, headings >= 4 and an even samples >= 2 required, got "
+                              f"spacing={self.spacing}, headings={self.headings}, samples={self.samples}")
+
+
+class ChannelTransportDP:
+    """Gain (`ceiling`, v_max) and bias table of the transport problem in `env`'s periodic map."""
+
+    def __init__(self, env, settings: ChannelDPSettings = ChannelDPSettings(), progress: bool = False):
+        omap = env.prepared_map
+        if omap is None or not omap.periodic:
+            raise ConfigError("channel dp: needs a periodic map world (square_channel or cross_channel "
+                              "with periodic=True)")
+        self.env, self.s, self.omap = env, settings, omap
+        self.params, self.motor = env.params, env.motor
+        self.actions = action_grid(env.motor, settings)
+        H, P = omap.shape
+        self.P = float(P)
+        self.nx = int(round((H - 1) / settings.spacing)) + 1
+        self.ny = int(round(P / settings.spacing))
+        self.hx, self.hy = (H - 1) / (self.nx - 1), P / self.ny
+        self.K = int(settings.headings)
+        g = torch.Generator().manual_seed(settings.seed)
+        half = standard_normal(settings.samples // 2, self.params.n_substeps, 3, generator=g)
+        self.noise = torch.cat([half, -half])  # antithetic pairs
+        self.nodes = self._node_poses()
+        self.ceiling, self.h = self._solve(progress)
+
+    # ---- grid ---------------------------------------------------------------------------------
+    def _node_poses(self) -> torch.Tensor:
+        """(nx * ny * K, 3) poses of the nodes, x-major; positions where a motor does not fit moved
+        to the nearest point where it does (periodic in y)."""
+        xs = torch.arange(self.nx) * self.hx
+        ys = torch.arange(self.ny) * self.hy
+        xy = torch.stack(torch.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+        bad = self.omap.clearance_at(xy) < CONTACT
+        free = self.omap.free_points(CONTACT)
+        free = torch.cat([free + torch.tensor([0.0, dy]) for dy in (-self.P, 0.0, self.P)])
+        near = torch.cdist(xy[bad], free).argmin(-1)
+        xy[bad] = free[near]
+        th = torch.arange(self.K) * (2 * math.pi / self.K) - math.pi
+        xy = xy[:, None, :].expand(-1, self.K, 2)
+        return torch.cat([xy, th[None, :, None].expand(xy.shape[0], -1, 1)], -1).reshape(-1, 3)
+
+    def _corners(self, pose: torch.Tensor):
+        """Flat node indices (8, ...) and trilinear weights (8, ...) of poses (..., 3)."""
+        u = (pose[..., 0] / self.hx).clamp(0, self.nx - 1.001)
+        v = torch.remainder(pose[..., 1], self.P) / self.hy
+        w = torch.remainder(pose[..., 2] + math.pi, 2 * math.pi) / (2 * math.pi / self.K)
+        i0, j0, k0 = u.floor().long(), v.floor().long(), w.floor().long()
+        fu, fv, fw = u - i0, v - j0, w - k0
+        idx, wts = [], []
+        for di, a in ((0, 1 - fu), (1, fu)):
+            for dj, b in ((0, 1 - fv), (1, fv)):
+                for dk, c in ((0, 1 - fw), (1, fw)):
+                    i, j, k = i0 + di, (j0 + dj) % self.ny, (k0 + dk) % self.K
+                    idx.append((i * self.ny + j) * self.K + k)
+                    wts.append(a * b * c)
+        return torch.stack(idx), torch.stack(wts)
+
+    def step(self, pose: torch.Tensor) -> torch.Tensor:
+        """Next poses (N, A, M, 3) from poses (N, 3) for every action and draw (the env's physics)."""
+        n, A, M = pose.shape[0], self.actions.shape[0], self.noise.shape[0]
+        out = []
+        chunk = max(1, 65536 // (A * M))
+        for s in range(0, n, chunk):
+            p = pose[s:s + chunk]
+            k = p.shape[0]
+            a = self.actions[None, :, None, :].expand(k, A, M, -1).reshape(k * A * M, -1)
+            w, v = action_to_controls(self.motor, a, self.params.v_max, self.params.w_max)
+            noise = self.noise[None, None].expand(k, A, M, -1, -1).reshape(k * A * M, *self.noise.shape[1:])
+            start = p[:, None, None, :].expand(k, A, M, 3).reshape(-1, 3)
+            out.append(channel_step(start.contiguous(), w, v, self.params, self.omap, noise=noise.contiguous(),
+                                    backend=self.env.backend).reshape(k, A, M, 3))
+        return torch.cat(out)
+
+    def _solve(self, progress: bool):
+        from tqdm.auto import tqdm
+
+        new = self.step(self.nodes)  # (S, A, M, 3)
+        reward = (new[..., 1] - self.nodes[:, None, None, 1]) / (self.params.v_max * self.params.t_c)
+        idx, wts = self._corners(new)
+        S = self.nodes.shape[0]
+        h = torch.zeros(S, dtype=torch.float64)
+        r = reward.double().mean(-1)
+        wts = wts.double() / self.noise.shape[0]
+        ref = S // 2
+        rho = 0.0
+        bar = tqdm(range(self.s.iters), desc=f"channel dp {self.motor}", disable=not progress, leave=False)
+        for _ in bar:
+            q = r + (wts * h[idx]).sum(0).sum(-1)  # (S, A)
+            hn = q.amax(-1)
+            rho = float(hn[ref])
+            hn = hn - rho
+            delta = float((hn - h).abs().max())
+            h = hn
+            if delta < self.s.tol:
+                break
+        self.iterations = _ + 1
+        return rho, h.float()
+
+    # ---- controller ---------------------------------------------------------------------------
+    def q_values(self, pose: torch.Tensor) -> torch.Tensor:
+        """Mean progress + bias of one real physics step, (N, A), from poses (N, 3)."""
+        new = self.step(pose)
+        reward = (new[..., 1] - pose[:, None, None, 1]) / (self.params.v_max * self.params.t_c)
+        idx, wts = self._corners(new)
+        return (reward + (wts * self.h[idx]).sum(0)).mean(-1)
+
+
+class ChannelDPPolicy(torch.nn.Module):
+    """policy(td) -> td: the greedy action of a ChannelTransportDP (transport along +y)."""
+
+    def __init__(self, dp: ChannelTransportDP):
+        super().__init__()
+        self.dp = dp
+        self.meta = dict(dp.env.meta, kind="baseline", baseline="channel_dp")
+
+    def forward(self, td):
+        pose = td.get("pose")
+        q = self.dp.q_values(pose.detach().cpu().float())
+        td.set("action", self.dp.actions[q.argmax(-1)].to(device=pose.device, dtype=pose.dtype))
+        return td
+
+
+def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettings, runs: int = 100,
+                            duration: float = 50.0, seed: int = 0, progress: bool = False):
+    """The DP's ceiling, and the transport its controller achieves on the Fig. 5e protocol: `runs`
+    motors from (14, 5, 0) in the periodic channel for `duration` tau, env seed as `evaluate.py`'s
+    (seed + 30 for the square channel, + 31 for the cross channel)."""
+    from ..envs import MotorEnv
+    from .protocols import rollout, start_state, steps_for
+
+    worlds = ("square_channel", "cross_channel")
+    if world not in worlds:
+        raise ConfigError(f"channel dp: world {world!r}; allowed: {', '.join(worlds)}")
+    env = MotorEnv(motor=motor, R=R, world=world, periodic=True, num_envs=runs, max_steps=None,
+                   seed=seed + 30 + worlds.index(world))
+    dp = ChannelTransportDP(env, settings, progress)
+    td = start_state(env, torch.tensor([14.0, 5.0, 0.0]), torch.tensor([14.0, 1005.0]))
+    r = rollout(env, ChannelDPPolicy(dp), td, steps_for(duration), record_every=None, progress=progress)
+    y = (r["td"]["pose"][:, 1] - 5.0) / (duration * env.params.v_max)
+    return dp, float(y.mean()), 1.96 * float(y.std()) / math.sqrt(runs)
