@@ -86,6 +86,22 @@ def test_channel_planner_reaches_the_end_of_the_channel(motor, R, world, limit):
     assert torch.isnan(r2["first_arrival"]).all()
 
 
+def test_translator_descent_moves_only_when_the_step_lowers_the_distance_to_go():
+    """In the square channel's open lane at x = 14 (between the lanes of squares), goal far up +y:
+    facing +y the descent rule propels at full speed, facing -y or the wall it stays; the cone rule
+    (the old default) is still there on request."""
+    env = _env("translator", 3, world="square_channel")
+    pol = make_baseline(env)
+    assert pol.meta["baseline"] == "planner+descent" and make_baseline(env, translator_rule="cone").meta["baseline"] == "planner+cone"
+    pose = torch.tensor([[14.0, 5.0, math.pi / 2], [14.0, 5.0, -math.pi / 2], [14.0, 5.0, 0.0]])
+    td = start_state(env, pose, torch.tensor([14.0, 105.0]))
+    a = pol(td)["action"][:, 0]
+    assert a[0] == 1.0 and a[1] == 0.0, a
+    assert 0.0 <= a[2] <= 1.0
+    with pytest.raises(ConfigError, match="baseline.translator_rule: unknown 'spin'; allowed: descent, cone"):
+        make_baseline(env, translator_rule="spin")
+
+
 def test_geodesic_field_goes_around_obstacles():
     env = _env("full_control", 1, world="square_channel")
     pl = GeodesicPlanner(env.prepared_map, BaselineParams())

@@ -9,4 +9,5 @@ demo_frames: 0             # frames first collected by the classical baseline (t
                            # like the policy's own; counted in total_frames. 0 = no demonstrations
 demo_baseline: auto        # the demonstrator: a kind of mmtorchrl.eval.baselines (auto: planner in maps, steer/cone
                            # or timed in free space; dp: the dynamic-programming controller, free space only)
+demo_baseline_params: {}   # BaselineParams fields for the demonstrator (e.g. {translator_rule: cone})
 demo_noise: 0.3            # scale of the OU noise on the demonstrator's actions (the clean action is the BC target)

@@ -14,5 +14,7 @@ agent:
                         # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
 collector:
   total_frames: 400000
+  demo_baseline_params:  # the planner as it was when this policy was trained (2026-12-14): since 2026-12-15
+    translator_rule: cone  # the translator's planner default is "descent" (docs/EVALUATION.md)
   demo_frames: 50000    # first 50k frames by the geodesic planner (+ OU noise 0.3), then BC towards its
                         # actions: cross transport 0.118 vs 0.082 v_max without (docs/RESULTS.md#what-it-took)

@@ -101,8 +101,9 @@ def make_demo_policy(cfg, env, action_spec, device="cpu"):
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
+    params = dict(cfg.collector.get("demo_baseline_params") or {})  # BaselineParams fields
     ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
-    return TensorDictSequential(DemoActor(make_baseline(env, kind), keys), ou)
+    return TensorDictSequential(DemoActor(make_baseline(env, kind, **params), keys), ou)
 
 
 # ====================================================================

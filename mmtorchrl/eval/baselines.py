@@ -12,7 +12,10 @@ measured figures and the sweeps behind every default below):
   gives transport v_max E[max(cos theta, 0)] = v_max / pi, the physical limit.
 - planner (maps): a geodesic distance field over the 8-connected pixel grid where a motor fits
   (>= 2a from every obstacle pixel centre), edges near walls made dearer; the motor steers with
-  the rules above at a waypoint a few pixels down the field's shortest path.
+  the rules above at a waypoint a few pixels down the field's shortest path. A translator, which
+  cannot steer, uses "descent" instead (`translator_rule`): it tries v' in {0, 1/4, ..., 1} through
+  one noise-free env physics step (walls included) and takes the one that lowers the field's
+  distance to go the most, or stays put when none lowers it.
 - timed (timed_arrival task): wait outside the arrival circle and go in at T_c. full_control and
   translator hold at d_hold until the last control step before T_c; a rotor, which cannot stop,
   loiters in a band around the target and heads in once its estimated travel time reaches T_c.
@@ -31,6 +34,8 @@ from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
 BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
+TRANSLATOR_RULES = ("descent", "cone")
+DESCENT_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)  # v' the descent rule tries
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,12 @@ class BaselineParams:
     wall_penalty: float = 0.0  # planner: edge cost x (1 + p * max(0, 3.5 - clearance))
     d_hold: float = 3.5  # timed full_control / translator: wait at this distance from the target
     loiter_margin: float = 2.0  # timed rotor: keep >= 1 + R + margin from the target while waiting
+    translator_rule: str = "descent"  # translator in a map: "descent" (below) or "cone" at the planner's waypoint
+
+    def __post_init__(self):
+        if self.translator_rule not in TRANSLATOR_RULES:
+            raise ConfigError(f"baseline.translator_rule: unknown {self.translator_rule!r}; allowed: "
+                              f"{', '.join(TRANSLATOR_RULES)}")
 
 
 def heading_error(local: torch.Tensor) -> torch.Tensor:
@@ -258,9 +269,12 @@ class BaselinePolicy(torch.nn.Module):
         if kind == "planner" and env.prepared_map is None:
             raise ConfigError("baseline:planner needs a map world (square_channel, cross_channel or a map file)")
         self.planner = GeodesicPlanner(env.prepared_map, self.params) if use_map else None
+        self.descent = (self.planner is not None and self.motor == "translator"
+                        and self.params.translator_rule == "descent")
+        self.physics = (env.params, env.prepared_map, env.backend)
         self.timed = kind == "timed" or (kind == "auto" and env.task.name == "timed_arrival")
         self.kind = kind
-        rule = {"full_control": "steer", "rotor": "steer", "translator": "cone"}[self.motor]
+        rule = {"full_control": "steer", "rotor": "steer", "translator": "descent" if self.descent else "cone"}[self.motor]
         name = ("planner+" if self.planner else "") + rule + ("+timed" if self.timed else "")
         self.meta = dict(env.meta, kind="baseline", baseline=name, motor=self.motor, R=self.R)
 
@@ -283,6 +297,8 @@ class BaselinePolicy(torch.nn.Module):
             local = torch.where(waiting[:, None], hold, local)
         if self.motor == "full_control":
             action = steer_full_control(local, p, self.w_max * self.t_c, step)
+        elif self.descent and not self.timed:
+            action = self._descend(pose, goal, to_go)
         elif self.motor == "translator":
             action = cone_translator(local, p, step, 0.0, to_go)
         else:
@@ -291,6 +307,23 @@ class BaselinePolicy(torch.nn.Module):
             action = steer_rotor(local, p, self.w_max * self.t_c)
         td.set("action", action.to(pose.dtype))
         return td
+
+    def _descend(self, pose, goal, to_go):
+        """Translator v' (N, 1): of DESCENT_LEVELS, the one whose noise-free step lands where the
+        planner's distance to go is smallest, if that is below the distance to go now; else 0."""
+        from ..physics.obstacles import channel_step
+
+        params, omap, backend = self.physics
+        n, levels = pose.shape[0], torch.tensor(DESCENT_LEVELS, dtype=pose.dtype, device=pose.device)
+        k = levels.shape[0]
+        v = levels.repeat_interleave(n) * self.v_max
+        quiet = torch.zeros(n * k, params.n_substeps, 3, dtype=pose.dtype, device=pose.device)
+        new = channel_step(pose.repeat(k, 1), torch.zeros_like(v), v, params, omap, noise=quiet, backend=backend)
+        _, after = self.planner.waypoints(new[:, :2], goal.repeat(k, 1))
+        after = after.reshape(k, n)
+        best = after.argmin(0)
+        go = after.gather(0, best[None]).squeeze(0) < to_go
+        return torch.where(go, levels[best], torch.zeros_like(to_go))[:, None]
 
     def _rotor_loiter(self, local, t):
         """Aim point for a timed rotor: towards the target once the estimated travel time
