@@ -138,7 +138,7 @@ class ChannelTransportDP:
         ref = S // 2
         rho = 0.0
         bar = tqdm(range(self.s.iters), desc=f"channel dp {self.motor}", disable=not progress, leave=False)
-        for _ in bar:
+        for it in bar:
             q = r + (wts * h[idx]).sum(0).sum(-1)  # (S, A)
             hn = q.amax(-1)
             rho = float(hn[ref])
@@ -147,7 +147,7 @@ class ChannelTransportDP:
             h = hn
             if delta < self.s.tol:
                 break
-        self.iterations = _ + 1
+        self.iterations = it + 1  # < settings.iters: converged to tol
         return rho, h.float()
 
     # ---- controller ---------------------------------------------------------------------------
