@@ -311,19 +311,16 @@ class BaselinePolicy(torch.nn.Module):
     def _descend(self, pose, goal, to_go):
         """Translator v' (N, 1): of DESCENT_LEVELS, the one whose noise-free step lands where the
         planner's distance to go is smallest, if that is below the distance to go now; else 0."""
-        from ..physics.obstacles import channel_step
+        from .dp_channel import channel_outcomes
 
         params, omap, backend = self.physics
-        n, levels = pose.shape[0], torch.tensor(DESCENT_LEVELS, dtype=pose.dtype, device=pose.device)
+        levels = torch.tensor(DESCENT_LEVELS, dtype=pose.dtype, device=pose.device)
+        quiet = torch.zeros(1, params.n_substeps, 3, dtype=pose.dtype, device=pose.device)
+        new = channel_outcomes(pose, levels[:, None], quiet, self.motor, params, omap, backend)[:, :, 0]  # (N, k, 3)
         k = levels.shape[0]
-        v = levels.repeat_interleave(n) * self.v_max
-        quiet = torch.zeros(n * k, params.n_substeps, 3, dtype=pose.dtype, device=pose.device)
-        new = channel_step(pose.repeat(k, 1), torch.zeros_like(v), v, params, omap, noise=quiet, backend=backend)
-        _, after = self.planner.waypoints(new[:, :2], goal.repeat(k, 1))
-        after = after.reshape(k, n)
-        best = after.argmin(0)
-        go = after.gather(0, best[None]).squeeze(0) < to_go
-        return torch.where(go, levels[best], torch.zeros_like(to_go))[:, None]
+        _, after = self.planner.waypoints(new[..., :2].reshape(-1, 2), goal.repeat_interleave(k, 0))
+        best_to_go, best = after.reshape(-1, k).min(1)
+        return torch.where(best_to_go < to_go, levels[best], torch.zeros_like(to_go))[:, None]
 
     def _rotor_loiter(self, local, t):
         """Aim point for a timed rotor: towards the target once the estimated travel time

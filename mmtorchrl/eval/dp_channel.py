@@ -37,6 +37,24 @@ from ..physics.obstacles import channel_step
 from .dp import action_grid
 
 
+def channel_outcomes(pose, actions, noise, motor: str, params, omap, backend: str = "auto") -> torch.Tensor:
+    """One `channel_step` from each pose (N, 3) for each normalised action (A, dim) and each noise
+    draw (M, substeps, 3), the same draws for every pose and action: next poses (N, A, M, 3)."""
+    n, A, M = pose.shape[0], actions.shape[0], noise.shape[0]
+    out = []
+    chunk = max(1, 65536 // (A * M))
+    for s in range(0, n, chunk):
+        p = pose[s:s + chunk]
+        k = p.shape[0]
+        a = actions[None, :, None, :].expand(k, A, M, -1).reshape(k * A * M, -1)
+        w, v = action_to_controls(motor, a, params.v_max, params.w_max)
+        xi = noise[None, None].expand(k, A, M, -1, -1).reshape(k * A * M, *noise.shape[1:])
+        start = p[:, None, None, :].expand(k, A, M, 3).reshape(-1, 3)
+        out.append(channel_step(start.contiguous(), w, v, params, omap, noise=xi.contiguous(),
+                                backend=backend).reshape(k, A, M, 3))
+    return torch.cat(out)
+
+
 @dataclass(frozen=True)
 class ChannelDPSettings:
     spacing: float = 0.5  # a, grid spacing in x and y
@@ -75,7 +93,7 @@ class ChannelTransportDP:
         half = standard_normal(settings.samples // 2, self.params.n_substeps, 3, generator=g)
         self.noise = torch.cat([half, -half])  # antithetic pairs
         self.nodes = self._node_poses()
-        self.ceiling, self.h = self._solve(progress)
+        self.ceiling, self.h, self.iterations = self._solve(progress)
 
     # ---- grid ---------------------------------------------------------------------------------
     def _node_poses(self) -> torch.Tensor:
@@ -111,19 +129,7 @@ class ChannelTransportDP:
 
     def step(self, pose: torch.Tensor) -> torch.Tensor:
         """Next poses (N, A, M, 3) from poses (N, 3) for every action and draw (the env's physics)."""
-        n, A, M = pose.shape[0], self.actions.shape[0], self.noise.shape[0]
-        out = []
-        chunk = max(1, 65536 // (A * M))
-        for s in range(0, n, chunk):
-            p = pose[s:s + chunk]
-            k = p.shape[0]
-            a = self.actions[None, :, None, :].expand(k, A, M, -1).reshape(k * A * M, -1)
-            w, v = action_to_controls(self.motor, a, self.params.v_max, self.params.w_max)
-            noise = self.noise[None, None].expand(k, A, M, -1, -1).reshape(k * A * M, *self.noise.shape[1:])
-            start = p[:, None, None, :].expand(k, A, M, 3).reshape(-1, 3)
-            out.append(channel_step(start.contiguous(), w, v, self.params, self.omap, noise=noise.contiguous(),
-                                    backend=self.env.backend).reshape(k, A, M, 3))
-        return torch.cat(out)
+        return channel_outcomes(pose, self.actions, self.noise, self.motor, self.params, self.omap, self.env.backend)
 
     def _solve(self, progress: bool):
         from tqdm.auto import tqdm
@@ -147,8 +153,7 @@ class ChannelTransportDP:
             h = hn
             if delta < self.s.tol:
                 break
-        self.iterations = it + 1  # < settings.iters: converged to tol
-        return rho, h.float()
+        return rho, h.float(), it + 1  # sweeps: < settings.iters when converged to tol
 
     # ---- controller ---------------------------------------------------------------------------
     def q_values(self, pose: torch.Tensor) -> torch.Tensor:
