@@ -88,8 +88,8 @@ def test_channel_planner_reaches_the_end_of_the_channel(motor, R, world, limit):
 
 def test_translator_descent_moves_only_when_the_step_lowers_the_distance_to_go():
     """In the square channel's open lane at x = 14 (between the lanes of squares), goal far up +y:
-    facing +y the descent rule propels at full speed, facing -y or the wall it stays; the cone rule
-    (the old default) is still there on request."""
+    facing +y the descent rule propels at full speed, facing -y it stays (facing across the channel
+    only the action bounds are checked); the cone rule (the old default) is still there on request."""
     env = _env("translator", 3, world="square_channel")
     pol = make_baseline(env)
     assert pol.meta["baseline"] == "planner+descent" and make_baseline(env, translator_rule="cone").meta["baseline"] == "planner+cone"
