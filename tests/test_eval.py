@@ -128,12 +128,25 @@ def test_learned_policy_goes_through_the_same_protocols(tmp_path):
 
 
 def test_bad_inputs_are_one_line_config_errors(tmp_path):
-    for bad in (["experiment=fig9"], ["policies=[no/such/file.pt]"], ["policies=[baseline@boat]"]):
+    for bad in (["experiment=fig9"], ["policies=[no/such/file.pt]"], ["policies=[baseline@boat]"],
+                ["experiment=channels", "policies=[baseline@translator]", "evaluate.channels.worlds=[maze]"]):
         with pytest.raises(ConfigError) as e:
             evaluate(_cfg(*bad, "tensorboard=false"), str(tmp_path))
         assert "\n" not in str(e.value)
     with pytest.raises(ConfigError):
         resolve_policies([])
+
+
+def test_channel_seeds_follow_the_world_name_not_its_list_position(all_run, tmp_path):
+    """The cross channel evaluated alone draws the same noise as in the default two-world list."""
+    out, _ = all_run
+    both = json.loads((out / "channels" / "results.json").read_text())["figures"]
+    w = evaluate(_cfg("experiment=channels", f"policies={POLICIES}", "evaluate.channels.worlds=[cross_channel]",
+                      "tensorboard=false"), str(tmp_path))
+    alone = json.loads(Path(w["channels"]).read_text())["figures"]
+    assert set(alone) == {k for k in both if k.endswith("cross_channel")}
+    for k in alone:
+        assert alone[k] == both[k], k
 
 
 def test_summary_statistics():

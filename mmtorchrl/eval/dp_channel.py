@@ -185,13 +185,13 @@ def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettin
     motors from (14, 5, 0) in the periodic channel for `duration` tau, env seed as `evaluate.py`'s
     (seed + 30 for the square channel, + 31 for the cross channel)."""
     from ..envs import MotorEnv
-    from .protocols import rollout, start_state, steps_for
+    from .protocols import CHANNEL_SEED_INDEX, rollout, start_state, steps_for
 
     worlds = ("square_channel", "cross_channel")
     if world not in worlds:
         raise ConfigError(f"channel dp: world {world!r}; allowed: {', '.join(worlds)}")
     env = MotorEnv(motor=motor, R=R, world=world, periodic=True, num_envs=runs, max_steps=None,
-                   seed=seed + 30 + worlds.index(world))
+                   seed=seed + 30 + CHANNEL_SEED_INDEX[world])
     dp = ChannelTransportDP(env, settings, progress)
     td = start_state(env, torch.tensor([14.0, 5.0, 0.0]), torch.tensor([14.0, 1005.0]))
     r = rollout(env, ChannelDPPolicy(dp), td, steps_for(duration), record_every=None, progress=progress)

@@ -27,6 +27,10 @@ from .stats import proportion, summary
 EXPERIMENTS = ("policy_maps", "local", "free_space", "localization", "channels", "timed_arrival")
 DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}
+# Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
+# worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,
+# transport 30 + k. mmtorchrl.eval.dp_channel's transport check uses the same.
+CHANNEL_SEED_INDEX = {"square_channel": 0, "cross_channel": 1}
 
 
 # ---- policies --------------------------------------------------------------------------------
@@ -340,12 +344,16 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     unbounded (periodic) channels (e), first-passage times (14,5,0) -> end of channel (f)."""
     res, rows, fp_rows = {}, [], []
     worlds = list(cfg.worlds)
+    unknown = [w for w in worlds if w not in CHANNEL_GOALS]
+    if unknown or not worlds:
+        raise ConfigError(f"evaluate.channels.worlds: {unknown or worlds}; allowed: {', '.join(CHANNEL_GOALS)}")
     start = torch.tensor([list(cfg.start)], dtype=torch.float32)
     traj_panels, curves, hists = [], {w: [] for w in worlds}, []
     for e in entries:
         per_world = {}
-        for wi, world in enumerate(worlds):
+        for world in worlds:
             goal = torch.tensor([CHANNEL_GOALS[world]])
+            wi = CHANNEL_SEED_INDEX[world]
             # first passage in the finite channel; its first runs are the trajectories drawn
             n = int(cfg.first_passage_runs)
             env = make_env_for(e, st, n, world=world, seed_offset=20 + wi)
