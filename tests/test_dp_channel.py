@@ -59,3 +59,44 @@ def test_errors():
         ChannelTransportDP(MotorEnv(motor="translator", world="square_channel", num_envs=1))
     with pytest.raises(ConfigError, match="even samples"):
         ChannelDPSettings(samples=3)
+
+
+COARSE = ChannelDPSettings(spacing=1.0, headings=8, samples=2, v_levels=3, iters=300)
+
+
+def test_channel_dp_baseline_hands_over_to_the_planner_near_and_behind_the_target():
+    """baseline:dp in the finite square channel (ChannelHybridPolicy): the transport DP's action for
+    targets more than `handover` ahead along +y, exactly the planner's for the others; one solve per
+    process for the same motor, noise, world and settings."""
+    from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
+    from mmtorchrl.eval.dp_channel import ChannelHybridPolicy, solved_channel_dp
+
+    env = MotorEnv(motor="translator", world="square_channel", num_envs=6, seed=1)
+    hybrid = make_baseline(env, "dp", dp_settings=COARSE)
+    assert isinstance(hybrid, ChannelHybridPolicy) and hybrid.meta["baseline"] == "channel_dp+planner+descent"
+    assert solved_channel_dp(env, COARSE) is hybrid.dp  # cached, and solved on the periodic channel
+    assert hybrid.dp.omap.periodic and hybrid.dp.P == 32.0
+    pose = torch.tensor([[14.0, 30.0, 0.3]]).expand(6, 3).clone()
+    pose[:, 2] = torch.linspace(-3.0, 3.0, 6)
+    goal = torch.tensor([[14.0, 100.0], [14.0, 100.0], [14.0, 100.0],  # far ahead: DP
+                         [14.0, 35.0], [14.0, 5.0], [4.0, 30.0]])      # near, behind, across: planner
+    td = start_state(env, pose, goal)
+    act = hybrid(td.clone())["action"]
+    planner = BaselinePolicy(env, "planner")(td.clone())["action"]
+    dp = ChannelDPPolicy(hybrid.dp)(td.clone())["action"]
+    assert torch.equal(act[:3], dp[:3]) and torch.equal(act[3:], planner[3:])
+    assert not torch.equal(act[:3], planner[:3])  # the two controllers do differ there
+
+
+def test_channel_dp_baseline_errors(tmp_path):
+    from mmtorchrl.eval.baselines import make_baseline
+
+    env = MotorEnv(motor="translator", world="square_channel", num_envs=1)
+    with pytest.raises(ConfigError, match="do not apply in a channel"):
+        make_baseline(env, "dp", dp_settings=DPSettings())
+    grid = np.zeros((12, 8), dtype=np.uint8)
+    grid[:2] = grid[-2:] = 1
+    np.save(tmp_path / "m.npy", grid)
+    with pytest.raises(ConfigError, match="has no periodic version") as e:
+        make_baseline(MotorEnv(motor="translator", world=str(tmp_path / "m.npy"), num_envs=1), "dp")
+    assert "\n" not in str(e.value)

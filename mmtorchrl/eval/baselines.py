@@ -364,11 +364,21 @@ def parse_baseline(spec: str):
 
 def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     """Baseline bound to `env`; params override BaselineParams fields. kind "dp": the dynamic-
-    programming controller of `mmtorchrl.eval.dp` (free space), with the steer/cone rule as fallback."""
+    programming controller of `mmtorchrl.eval.dp` (free space), with the steer/cone rule as fallback;
+    in the square or cross channel the transport DP of `mmtorchrl.eval.dp_channel` for targets far
+    ahead along +y, with the planner for the others (ChannelHybridPolicy)."""
     unknown = set(params) - set(BaselineParams.__dataclass_fields__)
     if unknown:
         raise ConfigError(f"baseline params: unknown {sorted(unknown)}; allowed: "
                           f"{', '.join(BaselineParams.__dataclass_fields__)}")
+    if kind == "dp" and env.prepared_map is not None:
+        from .dp_channel import ChannelDPSettings, ChannelHybridPolicy
+
+        if dp_settings is not None and not isinstance(dp_settings, ChannelDPSettings):
+            raise ConfigError("dp: settings of the free-space DP (evaluate's `dp` node) do not apply in a "
+                              "channel; the channel DP runs with ChannelDPSettings' defaults")
+        planner = BaselinePolicy(env, "planner", replace(BaselineParams(), **params))
+        return ChannelHybridPolicy(env, planner, dp_settings)
     if kind == "dp":
         from .dp import DPPolicy
 

@@ -22,6 +22,9 @@ process on a grid over that box:
 
 It is a classical controller with full state (the pose), not an observation-only agent, and it
 only knows "go along +y": it is the bar for Fig. 5e's transport, not for reaching a target.
+`ChannelHybridPolicy` (`baseline:dp` in a channel world, also a training demonstrator:
+`collector.demo_baseline=dp`) reaches targets with it: the DP's action while the target lies more
+than `handover` a ahead along +y, the geodesic planner's otherwise.
 """
 from __future__ import annotations
 
@@ -65,6 +68,7 @@ class ChannelDPSettings:
     iters: int = 3000  # relative value iteration: at most this many sweeps
     tol: float = 1e-6  # stop when the bias table changes by less than this (in v_max t_c)
     seed: int = 0
+    handover: float = 10.0  # a: ChannelHybridPolicy hands over to the planner nearer than this along +y
 
     def __post_init__(self):
         if not (self.spacing > 0 and self.headings >= 4 and self.samples >= 2 and self.samples % 2 == 0):
@@ -197,3 +201,51 @@ def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettin
     r = rollout(env, ChannelDPPolicy(dp), td, steps_for(duration), record_every=None, progress=progress)
     y = (r["td"]["pose"][:, 1] - 5.0) / (duration * env.params.v_max)
     return dp, float(y.mean()), 1.96 * float(y.std()) / math.sqrt(runs)
+
+
+CHANNEL_DP_WORLDS = ("square_channel", "cross_channel")
+_SOLVED: dict = {}  # solved tables by (motor, params, world, settings, backend): one solve per process
+
+
+def solved_channel_dp(env, settings: ChannelDPSettings = ChannelDPSettings(), progress: bool = False):
+    """ChannelTransportDP of `env`'s motor and noise in the periodic version of its channel (solved
+    once per process for each motor, noise, world and settings)."""
+    from ..envs import MotorEnv
+
+    if env.world not in CHANNEL_DP_WORLDS:
+        raise ConfigError(f"baseline:dp in a map: world {env.world!r} has no periodic version; allowed: "
+                          f"free_space (the free-space DP), {', '.join(CHANNEL_DP_WORLDS)}")
+    p = env.params
+    key = (env.motor, p, env.world, settings, env.backend)
+    if key not in _SOLVED:
+        periodic = MotorEnv(motor=env.motor, R=p.R, world=env.world, periodic=True, num_envs=1, max_steps=None,
+                            D_t=p.D_t, translational_noise=p.translational_noise,
+                            rotational_noise=p.rotational_noise, sensor_size=env.sensor_size, backend=env.backend)
+        _SOLVED[key] = ChannelTransportDP(periodic, settings, progress)
+    return _SOLVED[key]
+
+
+class ChannelHybridPolicy(torch.nn.Module):
+    """policy(td) -> td in a square or cross channel (finite or periodic): the transport DP's greedy
+    action for motors whose target lies more than `settings.handover` a ahead along +y, the
+    planner's action (`planner`, a BaselinePolicy) for the others. The DP knows one direction only, so
+    targets behind the motor or close to it are the planner's. Tables on the CPU (a baseline)."""
+
+    def __init__(self, env, planner, settings: ChannelDPSettings | None = None, progress: bool = False):
+        super().__init__()
+        self.s = settings or ChannelDPSettings()
+        self.dp = solved_channel_dp(env, self.s, progress)
+        self.planner = planner
+        self.meta = dict(planner.meta, baseline="channel_dp+" + planner.meta["baseline"])
+
+    def forward(self, td):
+        self.planner(td)
+        action = td.get("action")
+        pose = td.get("pose")
+        far = (td.get("desired_goal")[:, 1] - pose[:, 1]) > self.s.handover
+        if bool(far.any()):
+            q = self.dp.q_values(pose[far].detach().cpu().float())
+            action = action.clone()
+            action[far] = self.dp.actions[q.argmax(-1)].to(device=action.device, dtype=action.dtype)
+            td.set("action", action)
+        return td
