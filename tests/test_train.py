@@ -182,10 +182,38 @@ def test_demonstrations_from_the_dp_controller(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="collector.demo_baseline"):
         Trainer(_cfg("collector.demo_frames=64", "collector.demo_baseline=oracle", "agent.bc_weight=1.0"),
                 run_dir=tmp_path / "b").run()
-    with pytest.raises(ConfigError, match="free_space"):
-        Trainer(_cfg("world=square_channel", "env.sensor_size=12", "agent.encoder=cnn_small",
-                     "collector.demo_frames=64", "collector.demo_baseline=dp", "agent.bc_weight=1.0"),
-                run_dir=tmp_path / "c").run()
+
+
+def test_demonstrations_from_the_channel_dp(tmp_path, monkeypatch):
+    """collector.demo_baseline=dp in the square channel: the demonstrator is ChannelHybridPolicy (the
+    channel transport DP far ahead, the planner near); the stored demo_action is its clean action. In
+    a map without a periodic version it is a one-line error."""
+    import numpy as np
+
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import BaselinePolicy
+    from mmtorchrl.eval.dp_channel import ChannelDPSettings, ChannelHybridPolicy
+    from mmtorchrl.physics.motors import ConfigError
+
+    small = ChannelDPSettings(spacing=1.0, headings=8, samples=2, v_levels=3, iters=300)  # the wiring only
+    monkeypatch.setattr(ChannelHybridPolicy, "default_settings", small)
+    base = ("motor=translator", "env.sensor_size=12", "agent.encoder=cnn_small", "collector.demo_frames=256",
+            "collector.demo_baseline=dp", "agent.bc_weight=1.0")
+    tr = Trainer(_cfg("world=square_channel", *base), run_dir=tmp_path / "a")
+    tr.run()
+    data = tr.replay[: len(tr.replay)]
+    d = data[data["demo"].reshape(-1) & ~data["relabelled"].reshape(-1)]
+    assert d.shape[0] > 0
+    ahead = d["desired_goal"][:, 1] - d["pose"][:, 1]
+    assert (ahead > small.handover).any() and (ahead <= small.handover).any()  # both branches demonstrated
+    hybrid = ChannelHybridPolicy(tr.env, BaselinePolicy(tr.env, "planner"), small)
+    torch.testing.assert_close(d["demo_action"], hybrid(d.select("pose", "desired_goal").clone())["action"])
+    grid = np.zeros((20, 40), dtype=np.uint8)
+    grid[:2] = grid[-2:] = grid[:, :2] = grid[:, -2:] = 1
+    np.save(tmp_path / "box.npy", grid)
+    with pytest.raises(ConfigError, match="no periodic version") as e:
+        Trainer(_cfg("world=map", f"world.name={tmp_path / 'box.npy'}", *base), run_dir=tmp_path / "b").run()
+    assert "\n" not in str(e.value)
 
 
 def test_train_threads_hold_after_numba_kernels_ran(tmp_path):

@@ -231,9 +231,11 @@ class ChannelHybridPolicy(torch.nn.Module):
     planner's action (`planner`, a BaselinePolicy) for the others. The DP knows one direction only, so
     targets behind the motor or close to it are the planner's. Tables on the CPU (a baseline)."""
 
+    default_settings = ChannelDPSettings()  # the grid when none is given (e.g. as a training demonstrator)
+
     def __init__(self, env, planner, settings: ChannelDPSettings | None = None, progress: bool = False):
         super().__init__()
-        self.s = settings or ChannelDPSettings()
+        self.s = settings or self.default_settings
         self.dp = solved_channel_dp(env, self.s, progress)
         self.planner = planner
         self.meta = dict(planner.meta, baseline="channel_dp+" + planner.meta["baseline"])
