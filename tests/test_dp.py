@@ -83,8 +83,10 @@ def test_dp_needs_free_space_and_its_kind():
     pol = make_baseline(MotorEnv(motor="rotor", R=5.0, num_envs=1), "dp", dp_settings=SMALL)
     assert isinstance(pol, DPPolicy) and pol.meta["baseline"] == "dp" and pol.table.s == SMALL
     env = MotorEnv(motor="rotor", R=1.0, world="square_channel", num_envs=1)
+    with pytest.raises(ConfigError, match="do not apply in a channel"):
+        make_baseline(env, "dp", dp_settings=SMALL)  # in a channel, baseline:dp is the channel DP's
     with pytest.raises(ConfigError, match="free_space"):
-        make_baseline(env, "dp")
+        DPPolicy(env, BaselinePolicy(env, "steer"))
     with pytest.raises(ConfigError, match="make_baseline"):
         BaselinePolicy(MotorEnv(num_envs=1), "dp")
 
