@@ -10,5 +10,5 @@ demo_frames: 0             # frames first collected by the classical baseline (t
 demo_baseline: auto        # the demonstrator: a kind of mmtorchrl.eval.baselines (auto: planner in maps, steer/cone
                            # or timed in free space; dp: the dynamic-programming controller; in the square or cross channel
                            # the transport DP for targets > 10a ahead along +y, the planner otherwise)
-demo_baseline_params: {}   # BaselineParams fields for the demonstrator (e.g. {translator_rule: cone})
+demo_baseline_params: {}   # BaselineParams fields for the demonstrator (e.g. {translator_rule: cone}; with dp: its planner)
 demo_noise: 0.3            # scale of the OU noise on the demonstrator's actions (the clean action is the BC target)
