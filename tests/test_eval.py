@@ -149,6 +149,18 @@ def test_channel_seeds_follow_the_world_name_not_its_list_position(all_run, tmp_
         assert alone[k] == both[k], k
 
 
+def test_localization_seeds_follow_the_value_of_lambda(all_run, tmp_path):
+    """sigma at one lambda evaluated alone equals its entry in a longer list (the tiny list [0, 0.434])."""
+    out, _ = all_run
+    both = json.loads((out / "localization" / "results.json").read_text())["figures"]["fig4c_sigma_vs_lambda"]
+    w = evaluate(_cfg("experiment=localization", f"policies={POLICIES}", "evaluate.localization.lambdas=[0.434]",
+                      "tensorboard=false"), str(tmp_path))
+    alone = json.loads(Path(w["localization"]).read_text())["figures"]["fig4c_sigma_vs_lambda"]
+    for label, sig in alone.items():
+        assert [s["lam"] for s in sig] == [0.434]
+        assert sig[0] == [s for s in both[label] if s["lam"] == 0.434][0], label
+
+
 def test_summary_statistics():
     s = summary(torch.tensor([1.0, 2.0, 3.0, float("nan")]))
     assert s["n"] == 3 and s["missing"] == 1 and s["mean"] == pytest.approx(2.0) and s["std"] == pytest.approx(1.0)

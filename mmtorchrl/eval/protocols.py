@@ -31,6 +31,15 @@ CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)
 # worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,
 # transport 30 + k. mmtorchrl.eval.dp_channel's transport check uses the same.
 CHANNEL_SEED_INDEX = {"square_channel": 0, "cross_channel": 1}
+# Seed offsets of the Fig. 4c runs, by the value of lambda (not its position in
+# evaluate.localization.lambdas): SPEC's eight lambdas 10 + their index in this list (so the paper
+# list draws what it always drew), any other lambda 100 + round(1000 lambda).
+PAPER_LAMBDAS = (0.0, 0.194, 0.274, 0.434, 0.613, 0.867, 1.171, 1.939)
+
+
+def lambda_seed_offset(lam: float) -> int:
+    key = round(float(lam), 6)
+    return 10 + PAPER_LAMBDAS.index(key) if key in PAPER_LAMBDAS else 100 + int(round(1000 * key))
 
 
 # ---- policies --------------------------------------------------------------------------------
@@ -315,8 +324,8 @@ def localization(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     goal = torch.tensor([list(cfg.goal)], dtype=torch.float32)
     for e in entries:
         sig_mean, sig_ci = [], []
-        for li, lam in enumerate(cfg.lambdas):
-            env = make_env_for(e, st, n, task="localization", lam=float(lam), seed_offset=10 + li)
+        for lam in cfg.lambdas:
+            env = make_env_for(e, st, n, task="localization", lam=float(lam), seed_offset=lambda_seed_offset(lam))
             td = start_state(env, torch.zeros(3), goal.to(env.device))
             acc = torch.zeros(n, device=env.device)
 
