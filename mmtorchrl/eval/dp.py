@@ -306,6 +306,7 @@ def main(argv=None):
 
     from ..envs import MotorEnv
     from .baselines import BaselinePolicy
+    from .dp_channel import CHANNEL_DP_WORLDS
     from .protocols import rollout, start_state, steps_for
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
@@ -313,7 +314,7 @@ def main(argv=None):
     p.add_argument("--R", type=float, default=None)
     p.add_argument("--task", default="timed_arrival",
                    choices=["timed_arrival", "navigation", "localization", "transport", "channel_transport"])
-    p.add_argument("--world", default="square_channel", choices=["square_channel", "cross_channel"],
+    p.add_argument("--world", default="square_channel", choices=CHANNEL_DP_WORLDS,
                    help="channel_transport: the periodic channel (mmtorchrl.eval.dp_channel)")
     p.add_argument("--headings", type=int, default=None, help="channel_transport: theta nodes (default 24)")
     p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")

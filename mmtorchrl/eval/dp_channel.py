@@ -58,6 +58,9 @@ def channel_outcomes(pose, actions, noise, motor: str, params, omap, backend: st
     return torch.cat(out)
 
 
+CHANNEL_DP_WORLDS = ("square_channel", "cross_channel")  # the channels with a periodic version
+
+
 @dataclass(frozen=True)
 class ChannelDPSettings:
     spacing: float = 0.5  # a, grid spacing in x and y
@@ -191,9 +194,8 @@ def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettin
     from ..envs import MotorEnv
     from .protocols import CHANNEL_SEED_INDEX, rollout, start_state, steps_for
 
-    worlds = ("square_channel", "cross_channel")
-    if world not in worlds:
-        raise ConfigError(f"channel dp: world {world!r}; allowed: {', '.join(worlds)}")
+    if world not in CHANNEL_DP_WORLDS:
+        raise ConfigError(f"channel dp: world {world!r}; allowed: {', '.join(CHANNEL_DP_WORLDS)}")
     env = MotorEnv(motor=motor, R=R, world=world, periodic=True, num_envs=runs, max_steps=None,
                    seed=seed + 30 + CHANNEL_SEED_INDEX[world])
     dp = ChannelTransportDP(env, settings, progress)
@@ -203,7 +205,6 @@ def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettin
     return dp, float(y.mean()), 1.96 * float(y.std()) / math.sqrt(runs)
 
 
-CHANNEL_DP_WORLDS = ("square_channel", "cross_channel")
 _SOLVED: dict = {}  # solved tables by (motor, params, world, settings, backend): one solve per process
 
 
