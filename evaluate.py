@@ -15,10 +15,12 @@ import os
 import hydra
 from omegaconf import DictConfig
 
+from mmtorchrl.cli import one_line_errors
 from mmtorchrl.eval.report import evaluate
 
 
 @hydra.main(config_path="conf/eval", config_name="evaluate", version_base=None)
+@one_line_errors
 def main(cfg: DictConfig):
     out = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
     summary = evaluate(cfg, out)

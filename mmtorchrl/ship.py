@@ -1,6 +1,7 @@
 """Ship a trained policy: copy the policy part of a checkpoint into mmtorchrl/pretrained/<name>.pt.
 
     python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control
+    python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control --force   # replace it
 
 The name should be the experiment's (conf/experiment/<name>.yaml) so that the docs' train.py
 command reproduces it; afterwards mmtorchrl.list_pretrained() lists it and
@@ -19,12 +20,17 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", help="checkpoint file or run dir")
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
+    ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")
     a = ap.parse_args(argv)
     if not a.name.replace("_", "").isalnum():
         print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
         return 2
+    dest = PRETRAINED_DIR / f"{a.name}.pt"
+    if dest.exists() and not a.force:
+        print(f"ship: {dest} already exists (a shipped policy); pass --force to replace it", file=sys.stderr)
+        return 2
     try:
-        dest = export_policy(a.checkpoint, PRETRAINED_DIR / f"{a.name}.pt", extra={"name": a.name})
+        dest = export_policy(a.checkpoint, dest, extra={"name": a.name})
     except ConfigError as e:
         print(e, file=sys.stderr)
         return 2

@@ -156,6 +156,13 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
     assert ckmod.list_pretrained() == ["my_policy"]
     assert load_policy("my_policy").meta["motor"] == "full_control"
     assert ship.main([str(src), "bad name!"]) == 2
+    before = (tmp_path / "pretrained" / "my_policy.pt").read_bytes()
+    other = tmp_path / "other" / "checkpoints" / "best.pt"
+    _write_policy(other)
+    assert ship.main([str(other), "my_policy"]) == 2  # never replaces a shipped policy silently
+    assert (tmp_path / "pretrained" / "my_policy.pt").read_bytes() == before
+    assert ship.main([str(other), "my_policy", "--force"]) == 0
+    assert (tmp_path / "pretrained" / "my_policy.pt").read_bytes() != before
     assert ship.main([str(tmp_path / "missing.pt"), "other"]) == 2
 
 

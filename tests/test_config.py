@@ -141,3 +141,64 @@ def test_experiments_cover_the_shipped_line_up():
     want |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
              "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
     assert want <= set(EXPERIMENTS)
+
+
+@pytest.mark.parametrize("override,field,allowed", [
+    ("agent.batch_size=0", "agent.batch_size", "an integer >= 1"),
+    ("agent.gamma=2", "agent.gamma", "(0, 1]"),
+    ("agent.lr_actor=abc", "agent.lr_actor", "a number > 0"),
+    ("collector.total_frames=-5", "collector.total_frames", "an integer >= 1"),
+    ("collector.updates_per_batch=1.5", "collector.updates_per_batch", "an integer >= 0"),
+    ("replay.beta=1.5", "replay.beta", "[0, 1]"),
+    ("train.threads=0", "train.threads", "or null"),
+    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0 or null"),
+])
+def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+
+    with pytest.raises(ConfigError) as info:
+        Trainer(_cfg(override), run_dir=tmp_path)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(field + ":") and allowed in msg, msg
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_integer_fields_accept_a_whole_float_from_the_command_line():
+    from mmtorchrl.config_rules import TRAIN_RULES, check_config
+
+    check_config(_cfg("collector.total_frames=3e5", "train.threads=null"), TRAIN_RULES)  # no error
+    with pytest.raises(ConfigError, match="collector.total_frames: must be an integer >= 1, got 2.5"):
+        check_config(_cfg("collector.total_frames=2.5"), TRAIN_RULES)
+    with pytest.raises(ConfigError, match="agent.gamma: must be a number in"):
+        check_config(_cfg("agent.gamma=true"), TRAIN_RULES)  # a bool is not a number here
+
+
+@pytest.mark.parametrize("override,field", [
+    ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"),
+    ("evaluate.localization.lambdas=[0.1,-1]", "evaluate.localization.lambdas[1]"),
+    ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
+])
+def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_path):
+    from mmtorchrl.eval.report import evaluate
+
+    with initialize_config_dir(config_dir=os.path.abspath(os.path.join(CONF, "eval")), version_base=None):
+        cfg = compose(config_name="evaluate", overrides=["evaluate=tiny", "experiment=free_space", override])
+    with pytest.raises(ConfigError) as info:
+        evaluate(cfg, str(tmp_path))
+    assert str(info.value).startswith(field + ":") and "\n" not in str(info.value)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("script,override,line", [
+    ("train.py", "agent.batch_size=0", "error: agent.batch_size: must be an integer >= 1, got 0"),
+    ("evaluate.py", "policies=[no_such_policy]", "error: load_policy: 'no_such_policy' is neither"),
+])
+def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path):
+    import subprocess
+    import sys
+
+    root = os.path.abspath(os.path.join(CONF, ".."))
+    r = subprocess.run([sys.executable, script, override, f"hydra.run.dir={tmp_path}"], cwd=root,
+                       capture_output=True, text=True, timeout=300)
+    err = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr

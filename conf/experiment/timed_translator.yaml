@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/timed_translator.pt: translator, free space, timed arrival (T_c = 5 tau)
 #   python train.py experiment=timed_translator
-#   python -m mmtorchrl.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator
+#   python -m mmtorchrl.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator --force
 defaults:
   - _base
   - override /motor: translator

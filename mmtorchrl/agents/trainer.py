@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from ..config_rules import TRAIN_RULES, check_config
 from ..factories import make_env
 from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
@@ -77,6 +78,7 @@ class Trainer:
     """Owns every training object; `run()` trains to cfg.collector.total_frames."""
 
     def __init__(self, cfg, run_dir=None):
+        check_config(cfg, TRAIN_RULES)  # bad numbers fail here, in one line, before any work
         self.cfg = cfg
         t = cfg.train
         if t.threads:

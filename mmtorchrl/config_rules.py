@@ -1,0 +1,91 @@
+"""Range checks of the numeric config fields of train.py and evaluate.py, before any work starts.
+
+A bad number (`agent.batch_size=0`, `agent.gamma=2`, `collector.total_frames=-5`,
+`evaluate.local.runs=-1`, `seed=abc`) becomes one ConfigError naming the field and what it allows,
+instead of a traceback from deep inside torch or a run that silently does nothing. The fields that
+other modules already check where they are used (motor, world, task, env.*, replay.her_ratio, ...)
+are not repeated here.
+"""
+from __future__ import annotations
+
+import math
+
+from omegaconf import OmegaConf
+
+from .physics.motors import ConfigError
+
+_ABSENT = object()
+
+# rule -> (integer required, test, words for the error)
+KINDS = {
+    "int": (True, lambda v: True, "an integer"),
+    "int>=0": (True, lambda v: v >= 0, "an integer >= 0"),
+    "int>=1": (True, lambda v: v >= 1, "an integer >= 1"),
+    "int>=2": (True, lambda v: v >= 2, "an integer >= 2"),
+    ">0": (False, lambda v: v > 0, "a number > 0"),
+    ">=0": (False, lambda v: v >= 0, "a number >= 0"),
+    "(0,1]": (False, lambda v: 0 < v <= 1, "a number in (0, 1]"),
+    "[0,1]": (False, lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+}
+
+TRAIN_RULES = {
+    "env.seed": "int",
+    "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
+    "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0",
+    "agent.target_units": "int>=1", "agent.merge_units": "int>=1",
+    "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",
+    "agent.noise.eps_init": ">=0", "agent.noise.eps_end": ">=0", "agent.noise.anneal_frames": "int>=0|null",
+    "agent.td3.policy_noise": ">=0", "agent.td3.noise_clip": ">=0", "agent.td3.actor_delay": "int>=1",
+    "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",
+    "collector.updates_per_batch": "int>=0", "collector.warmup_transitions": "int>=0",
+    "collector.init_random_frames": "int>=0", "collector.demo_frames": "int>=0", "collector.demo_noise": ">=0",
+    "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",
+    "replay.max_carry": "int>=1",
+    "train.threads": "int>=1|null",
+    "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
+    "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int",
+    "train.eval.max_distance": ">0|null", "train.checkpoint.every_frames": "int>=0",
+}
+
+EVALUATE_RULES = {
+    "seed": "int",
+    "evaluate.policy_maps.extent": ">0", "evaluate.policy_maps.points": "int>=2",
+    "evaluate.local.duration": ">0", "evaluate.local.animation_frames": "int>=1",
+    "evaluate.local.ahead_distance": ">0", "evaluate.local.runs": "int>=1",
+    "evaluate.local.distance_duration": ">0", "evaluate.local.steady_from": ">=0",
+    "evaluate.free_space.runs": "int>=1", "evaluate.free_space.duration": ">0",
+    "evaluate.free_space.record_every": "int>=1", "evaluate.free_space.show": "int>=0",
+    "evaluate.localization.runs": "int>=1", "evaluate.localization.duration": ">0",
+    "evaluate.localization.warmup": ">=0",
+    "evaluate.channels.first_passage_runs": "int>=1", "evaluate.channels.first_passage_max": ">0",
+    "evaluate.channels.transport_runs": "int>=1", "evaluate.channels.transport_duration": ">0",
+    "evaluate.channels.transport_goal_distance": ">0", "evaluate.channels.record_every": "int>=1",
+    "evaluate.channels.show": "int>=0", "evaluate.channels.bins": "int>=1",
+    "evaluate.timed_arrival.runs": "int>=1", "evaluate.timed_arrival.T_c": ">=0",
+    "evaluate.timed_arrival.window": ">0", "evaluate.timed_arrival.max_duration": ">0",
+    "evaluate.timed_arrival.show": "int>=0", "evaluate.timed_arrival.bins": "int>=1",
+}
+
+
+def check_value(key: str, value, rule: str):
+    """Raise ConfigError unless `value` satisfies `rule` (a KINDS key, optionally with '|null')."""
+    kind, _, null = rule.partition("|")
+    if value is None and null == "null":
+        return
+    integer, test, words = KINDS[kind]
+    words += " or null" if null else ""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and integer:
+        ok = float(value).is_integer()  # 3e5 from the command line is the float 300000.0
+    if not ok or not test(value):
+        raise ConfigError(f"{key}: must be {words}, got {value!r}")
+
+
+def check_config(cfg, rules: dict):
+    """Check every field of `rules` present in `cfg` (a DictConfig or dict); absent ones are skipped."""
+    if not OmegaConf.is_config(cfg):
+        cfg = OmegaConf.create(cfg)
+    for key, rule in rules.items():
+        value = OmegaConf.select(cfg, key, default=_ABSENT)
+        if value is not _ABSENT:
+            check_value(key, value, rule)
