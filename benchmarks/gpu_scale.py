@@ -125,7 +125,7 @@ def tiny_trainer(world: str, device: str, batch_size: int, num_envs: int, run_di
                  "train.checkpoint.save_replay=false", "env.max_steps=20", *extra]
     with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base=None):
         cfg = compose("config", overrides=overrides)
-    tr = Trainer(cfg, run_dir=run_dir)
+    tr = Trainer(cfg, run_dir=tempfile.mkdtemp(dir=run_dir))  # its own dir: a Trainer never overwrites a run
     tr.run()
     return tr
 

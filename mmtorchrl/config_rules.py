@@ -32,7 +32,8 @@ TRAIN_RULES = {
     "env.seed": "int",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0",
-    "agent.target_units": "int>=1", "agent.merge_units": "int>=1",
+    "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
+    "agent.loss_function": ("l2", "smooth_l1", "l1"),
     "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",
     "agent.noise.eps_init": ">=0", "agent.noise.eps_end": ">=0", "agent.noise.anneal_frames": "int>=0|null",
     "agent.td3.policy_noise": ">=0", "agent.td3.noise_clip": ">=0", "agent.td3.actor_delay": "int>=1",
@@ -67,8 +68,20 @@ EVALUATE_RULES = {
 }
 
 
-def check_value(key: str, value, rule: str):
-    """Raise ConfigError unless `value` satisfies `rule` (a KINDS key, optionally with '|null')."""
+def check_value(key: str, value, rule):
+    """Raise ConfigError unless `value` satisfies `rule`: a KINDS key, optionally with '|null';
+    'list of <KINDS key>' (a non-empty list); or a tuple of the allowed strings."""
+    if isinstance(rule, tuple):
+        if value not in rule:
+            raise ConfigError(f"{key}: unknown {value!r}; allowed: {', '.join(rule)}")
+        return
+    if rule.startswith("list of "):
+        is_list = OmegaConf.is_list(value) or isinstance(value, (list, tuple))
+        if not is_list or len(value) == 0:
+            raise ConfigError(f"{key}: must be a non-empty list, got {value!r}")
+        for i, v in enumerate(value):
+            check_value(f"{key}[{i}]", v, rule[len("list of "):])
+        return
     kind, _, null = rule.partition("|")
     if value is None and null == "null":
         return

@@ -152,6 +152,9 @@ def test_experiments_cover_the_shipped_line_up():
     ("replay.beta=1.5", "replay.beta", "[0, 1]"),
     ("train.threads=0", "train.threads", "or null"),
     ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0 or null"),
+    ("agent.mlp_hidden=[64,0]", "agent.mlp_hidden[1]", "an integer >= 1"),
+    ("agent.mlp_hidden=[]", "agent.mlp_hidden", "a non-empty list"),
+    ("agent.loss_function=huber", "agent.loss_function", "allowed: l2, smooth_l1, l1"),
 ])
 def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
     from mmtorchrl.agents.trainer import Trainer

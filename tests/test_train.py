@@ -351,3 +351,22 @@ def test_runlog_groups_sweep_jobs_by_their_overrides_not_their_names(tmp_path):
     assert f"| {base} [replay.her_ratio=0.8] (mean of 2) | 0.30 |" in table
     assert f"| {base} [replay.her_ratio=0.9] (mean of 2) | 0.80 |" in table
     assert sum("mean of" in r for r in table) == 2
+
+
+def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwrites_one(tmp_path):
+    from mmtorchrl import ConfigError
+    from mmtorchrl.agents.trainer import Trainer
+
+    first, other = tmp_path / "first", tmp_path / "other"
+    train(_cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=first)
+    before = load_checkpoint(first / "checkpoints" / "last.pt")["frames"]
+    with pytest.raises(ConfigError, match="already holds a run's checkpoints; resume="):
+        Trainer(_cfg("train.logger.tensorboard=false"), run_dir=first)  # a fresh run into it: refused
+    assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == before
+    # resume= from a new (Hydra) run dir: the run continues where it was
+    tr = Trainer(_cfg("collector.total_frames=512", f"resume={first}", "train.logger.tensorboard=false",
+                      "train.eval.num_episodes=0"), run_dir=other)
+    assert tr.run_dir == first.resolve()
+    assert tr.run()["run_dir"] == str(first.resolve())
+    assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == 512
+    assert not (other / "checkpoints").exists()

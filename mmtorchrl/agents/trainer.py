@@ -121,6 +121,9 @@ class Trainer:
                                      seed=int(e.seed)) if int(e.num_episodes) > 0 else None
         if cfg.get("resume"):
             self.load(cfg.resume)
+        elif (self.run_dir / "checkpoints" / "last.pt").exists():  # never overwrite another run's checkpoints
+            raise ConfigError(f"run dir: {str(self.run_dir)!r} already holds a run's checkpoints; "
+                              f"resume={self.run_dir} continues that run, or choose another hydra.run.dir")
         self.curriculum.advance(0, self.env)
 
     # ---- checkpoints --------------------------------------------------------------------------
@@ -159,6 +162,9 @@ class Trainer:
             self.replay.load_state_dict(ck["replay"])
         set_rng_state(ck["rng"], self.env)
         self.resumed_from = ck["path"]
+        source = Path(ck["path"]).resolve()
+        if source.parent.name == "checkpoints":  # carry on in the run's own dir (TensorBoard, last.pt, best.pt)
+            self.run_dir = source.parent.parent
 
     # ---- one gradient step ----------------------------------------------------------------------
     def update(self) -> dict:
