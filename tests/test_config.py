@@ -124,6 +124,9 @@ def test_every_experiment_composes_and_says_what_it_trains(name):
     assert cfg.task.name == ("navigation" if name == "free_translator" else want)
     env = make_env(cfg)
     assert (env.motor, env.world) == (motor, cfg.world.name)
+    from mmtorchrl.config_rules import TRAIN_RULES, check_config
+
+    check_config(cfg, TRAIN_RULES)  # every recipe passes the range checks train.py applies
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
         hcfg = compose(config_name="config", overrides=[f"experiment={name}"], return_hydra_config=True)
