@@ -370,3 +370,27 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
     assert tr.run()["run_dir"] == str(first.resolve())
     assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == 512
     assert not (other / "checkpoints").exists()
+
+
+def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(_cfg("collector.total_frames=6400", "train.checkpoint.every_frames=0", "train.eval.num_episodes=0",
+                      "train.logger.tensorboard=false"), run_dir=tmp_path)
+    update = tr.update
+
+    def update_then_ctrl_c():  # a real SIGINT to this process, as Ctrl-C sends it, mid-batch
+        if tr.frames >= 128 and not tr.interrupted:
+            os.kill(os.getpid(), signal.SIGINT)
+        return update()
+
+    tr.update = update_then_ctrl_c
+    before = signal.getsignal(signal.SIGINT)
+    s = tr.run()
+    assert s["interrupted"] and 128 <= s["frames"] < 6400
+    assert signal.getsignal(signal.SIGINT) is before  # the previous handler is back
+    ck = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert ck["frames"] == s["frames"] and ck["updates"] == s["updates"] and "replay" in ck
+    tr2 = Trainer(_cfg("collector.total_frames=6400", f"resume={tmp_path}", "train.eval.num_episodes=0",
+                       "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+    assert tr2.frames == s["frames"] and len(tr2.replay) == s["replay_size"]

@@ -10,6 +10,9 @@ from __future__ import annotations
 import contextlib
 import math
 import random
+import signal
+import sys
+import threading
 import time
 from pathlib import Path
 
@@ -115,6 +118,7 @@ class Trainer:
         self.best_return = -float("inf")  # mean return of the best evaluation (localization's criterion)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
+        self.interrupted = False  # set by request_stop (Ctrl-C, SIGTERM): run() stops after its batch
         e = t.eval
         eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
@@ -274,8 +278,10 @@ class Trainer:
         frames0 = self.frames
         t_collect0 = time.perf_counter()
         batches = self._batches(remaining)
+        self.interrupted = False
+        stream = _stop_requests(self).iterate(batches)
         try:
-            for is_demo, batch in batches:
+            for is_demo, batch in stream:
                 t_collect = time.perf_counter() - t_collect0
                 self.frames += batch.numel()
                 ep = _episode_stats(batch)
@@ -340,7 +346,13 @@ class Trainer:
                 t_collect0 = time.perf_counter()
                 if self.frames >= total:
                     break
+                if self.interrupted:  # Ctrl-C / SIGTERM: stop at a batch boundary with everything saved
+                    self.save("last.pt", with_replay=bool(t.checkpoint.save_replay))
+                    print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with "
+                          f"resume={self.run_dir}", file=sys.stderr)
+                    break
         finally:
+            stream.close()  # puts the previous signal handlers back
             batches.close()
             if bar is not None:
                 bar.close()
@@ -353,6 +365,10 @@ class Trainer:
                                run_name="hparams")
             writer.close()
         return s
+
+    def request_stop(self, signum=None, frame=None):
+        """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call)."""
+        self.interrupted = True
 
     def is_better(self, ev: dict) -> bool:
         """An evaluation beats the best so far if it succeeds more often, or as often and arrives
@@ -368,11 +384,40 @@ class Trainer:
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
         s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
-             "replay_size": len(self.replay), "best_eval_success": self.best_success, "run_dir": str(self.run_dir)}
+             "replay_size": len(self.replay), "best_eval_success": self.best_success, "run_dir": str(self.run_dir),
+             "interrupted": self.interrupted}
         if evals:
             s["final_eval_success"] = evals[-1]["eval/success_rate"]
             s["final_eval_arrival_time"] = evals[-1]["eval/mean_arrival_time"]
         return s
+
+
+class _stop_requests:
+    """While training runs in the main thread, the first Ctrl-C (SIGINT) or SIGTERM (a cluster's
+    pre-emption notice) asks the trainer to stop at the end of the current batch and save last.pt;
+    a second Ctrl-C aborts at once. The previous handlers come back afterwards."""
+
+    def __init__(self, trainer):
+        self.trainer = trainer
+
+    def _handler(self, signum, frame):
+        if self.trainer.interrupted and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        print(f"\n{signal.Signals(signum).name}: stopping after this batch and saving checkpoints/last.pt "
+              "(Ctrl-C again to abort without saving)", file=sys.stderr)
+        self.trainer.request_stop()
+
+    def iterate(self, batches):
+        if threading.current_thread() is not threading.main_thread():
+            yield from batches
+            return
+        sigs = (signal.SIGINT, signal.SIGTERM)
+        previous = {s: signal.signal(s, self._handler) for s in sigs}
+        try:
+            yield from batches
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
 
 
 def train(cfg, run_dir=None) -> dict:
