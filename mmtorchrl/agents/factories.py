@@ -95,9 +95,7 @@ def make_demo_policy(cfg, env, action_spec, device="cpu"):
     from ..eval.baselines import BASELINE_KINDS, make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
-    scale = float(cfg.collector.demo_noise)
-    if scale < 0:
-        raise ConfigError(f"collector.demo_noise: noise scale must be >= 0, got {scale!r}")
+    scale = float(cfg.collector.demo_noise)  # >= 0: config_rules.TRAIN_RULES
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")

@@ -100,11 +100,9 @@ class Trainer:
         self.replay = make_replay_buffer(cfg, self.device)
         self.demo_frames = int(cfg.collector.get("demo_frames", 0) or 0)
         self.bc_weight = float(cfg.agent.get("bc_weight", 0.0) or 0.0)
-        if self.demo_frames < 0:
-            raise ConfigError(f"collector.demo_frames: must be >= 0, got {self.demo_frames}")
-        if self.bc_weight < 0 or (self.bc_weight > 0 and self.demo_frames == 0):
-            raise ConfigError(f"agent.bc_weight: behaviour cloning needs a weight >= 0 and "
-                              f"collector.demo_frames > 0; got {self.bc_weight} with {self.demo_frames} demo frames")
+        if self.bc_weight > 0 and self.demo_frames == 0:  # (the ranges: config_rules.TRAIN_RULES)
+            raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0; "
+                              f"got {self.bc_weight} with {self.demo_frames} demo frames")
         self.keys = replay_keys(self.net, demos=self.demo_frames > 0)
         self.her = make_relabeller(cfg, self.env)
         c = t.curriculum
