@@ -370,6 +370,9 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
     assert tr.run()["run_dir"] == str(first.resolve())
     assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == 512
     assert not (other / "checkpoints").exists()
+    with pytest.raises(ConfigError, match="is a policy file .* not a training checkpoint"):
+        Trainer(_cfg("motor=rotor", "motor.R=1", "task=localization",
+                     f"resume={mmtorchrl.agents.checkpoint.PRETRAINED_DIR / 'free_rotor_R1.pt'}"), run_dir=other)
 
 
 def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):

@@ -148,6 +148,10 @@ class Trainer:
 
     def load(self, path):
         ck = load_checkpoint(path, map_location=self.device)
+        missing = [k for k in ("loss", "opt_actor", "opt_critic", "ou", "curriculum", "rng", "frames") if k not in ck]
+        if missing:
+            raise ConfigError(f"resume: {ck['path']!r} is a policy file (shipped or exported), not a training "
+                              f"checkpoint: it lacks {', '.join(missing)}; resume from a run's checkpoints/last.pt")
         for k in ("motor", "world", "task", "W"):
             if ck["meta"].get(k) != self.env.meta.get(k):
                 raise ConfigError(f"resume: checkpoint trained {k}={ck['meta'].get(k)!r}, config has "
@@ -364,7 +368,7 @@ class Trainer:
             writer.close()
         return s
 
-    def request_stop(self, signum=None, frame=None):
+    def request_stop(self):
         """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call)."""
         self.interrupted = True
 
