@@ -47,6 +47,8 @@ def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
               "time/collect", "time/update", "time/frames_per_s"):
         assert k in rec and rec[k] == rec[k], k  # present and not NaN
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    for png in ("learning_curve.png", "policy_map.png"):  # drawn into the run dir at the end
+        assert (tmp_path / png).stat().st_size > 10_000, png
     last = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert last["frames"] == 256 and "replay" in last and "curriculum" in last and "opt_actor" in last
     assert "target_actor_network_params" in str(list(last["loss"].keys()))
@@ -243,6 +245,14 @@ def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys
     assert "first evaluation with success >= 0.00: 128 frames" in capsys.readouterr().out
     assert runlog.main([str(tmp_path / "missing")]) == 2
     assert "no TensorBoard folder" in capsys.readouterr().err
+    # the learning curve: its evaluation points are the run's evaluations
+    fig = runlog.learning_curve_figure(tmp_path)
+    lines = {ln.get_label(): ln for ax in fig.axes for ln in ax.get_lines()}
+    ev = lines["evaluation (deterministic, fixed set)"]
+    assert list(ev.get_xdata()) == [128, 256]
+    assert list(ev.get_ydata()) == pytest.approx([h["success_rate"] for h in hist])
+    (tmp_path / "learning_curve.png").unlink()
+    assert runlog.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "learning_curve.png").is_file()
 
 
 def test_update_records_with_different_keys_average_per_key():

@@ -4,6 +4,10 @@ run's TensorBoard events.
     python -m mmtorchrl.agents.runlog outputs/experiment/square_full_control/<time>
     python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
     python -m mmtorchrl.agents.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
+    python -m mmtorchrl.agents.runlog <run dir> --plot         # (re)draw <run dir>/learning_curve.png
+
+Every training run draws learning_curve.png into its run dir when it ends (train.py; needs
+train.logger.tensorboard=true), from the same events, so a resumed run's figure covers all of it.
 
 Wall-clock is measured from the run's first logged scalar (the end of its first collected batch),
 so it leaves out start-up (imports, numba compilation: seconds) and counts everything after it:
@@ -36,6 +40,76 @@ def eval_history(run_dir) -> list[dict]:
     arrival = {e.step: e.value for e in ea.Scalars("eval/mean_arrival_time")} if "eval/mean_arrival_time" in tags else {}
     return [{"frames": int(e.step), "seconds": e.wall_time - t0, "success_rate": e.value,
              "mean_arrival_time": arrival.get(e.step, math.nan)} for e in ea.Scalars("eval/success_rate")]
+
+
+# panels of the learning curve: (title, [(tag, label)]) drawn when the run logged the tag
+CURVE_PANELS = (
+    ("success", [("train/episode_success", "training episodes (with exploration noise)"),
+                 ("train/demo_episode_success", "demonstrator's episodes"),
+                 ("eval/success_rate", "evaluation (deterministic, fixed set)")]),
+    ("return", [("train/episode_return", "training episodes"), ("eval/return", "evaluation")]),
+    ("mean arrival time / τ", [("eval/mean_arrival_time", "evaluation")]),
+    ("loss", [("train/critic_loss", "critic"), ("train/bc_loss", "behaviour cloning")]),
+    ("curriculum distance / a", [("train/curriculum_distance", "max start-target distance")]),
+)
+
+
+def _scalars(run_dir) -> dict:
+    """{tag: (steps, values)} of a run's TensorBoard scalars."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = Path(run_dir) / "tb"
+    if not tb.is_dir():
+        raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
+    ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
+    ea.Reload()
+    return {t: ([e.step for e in ea.Scalars(t)], [e.value for e in ea.Scalars(t)]) for t in ea.Tags()["scalars"]}
+
+
+def learning_curve(run_dir, path=None) -> Path:
+    """Draw `learning_curve_figure` to `path` (default <run dir>/learning_curve.png)."""
+    import matplotlib.pyplot as plt
+
+    fig = learning_curve_figure(run_dir)
+    path = Path(path) if path else Path(run_dir) / "learning_curve.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def learning_curve_figure(run_dir):
+    """A run's learning curve: CURVE_PANELS against frames, one panel each (those the run logged);
+    training series are running means over up to 20 logged values, evaluations drawn as points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    sc = _scalars(run_dir)
+    panels = [(title, [(t, lab) for t, lab in series if t in sc]) for title, series in CURVE_PANELS]
+    panels = [p for p in panels if p[1]]
+    if not panels:
+        raise ConfigError(f"run dir: {run_dir} logged no training scalars yet")
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True, squeeze=False)
+    for ax, (title, series) in zip(axes[:, 0], panels):
+        for tag, label in series:
+            x, y = np.asarray(sc[tag][0]), np.asarray(sc[tag][1], dtype=float)
+            if tag.startswith("eval/"):
+                ax.plot(x, y, "o-", ms=3, label=label)
+            else:
+                k = max(1, min(20, len(y) // 5))
+                smooth = np.convolve(y, np.ones(k) / k, mode="valid")
+                ax.plot(x[k - 1:], smooth, label=label)
+        ax.set_ylabel(title)
+        if title == "loss":
+            ax.set_yscale("log")
+        ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("frames (motor-steps)")
+    fig.suptitle(Path(run_dir).name, fontsize=9)
+    fig.tight_layout()
+    return fig
 
 
 def reaches(success_rate: float, level: float) -> bool:
@@ -108,8 +182,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir")
     ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
+    ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png")
     a = ap.parse_args(argv)
     try:
+        if a.plot:
+            print(learning_curve(a.run_dir))
         if not (Path(a.run_dir) / "tb").is_dir() and Path(a.run_dir).is_dir():
             print("eval success by frames\n\n" + sweep_table(a.run_dir))
             return 0

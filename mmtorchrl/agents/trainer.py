@@ -366,7 +366,24 @@ class Trainer:
                                     "hparam/final_eval_success": s.get("final_eval_success", float("nan"))},
                                run_name="hparams")
             writer.close()
+            self._figures()
         return s
+
+    def _figures(self):
+        """learning_curve.png (from the run's TensorBoard events, so all of a resumed run) and
+        policy_map.png (the final actor) in the run dir. A figure that fails to draw costs a warning,
+        not the finished run."""
+        import matplotlib.pyplot as plt
+
+        from .runlog import learning_curve
+
+        try:
+            learning_curve(self.run_dir)
+            fig = policy_map_figure(self.actor, self.net, self.device, title=f"{self.frames} frames")
+            fig.savefig(self.run_dir / "policy_map.png", dpi=110)
+            plt.close(fig)
+        except Exception as e:  # noqa: BLE001
+            print(f"warning: run figures not drawn ({type(e).__name__}: {e})", file=sys.stderr)
 
     def request_stop(self):
         """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call)."""
