@@ -282,6 +282,7 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     assert "| her0_seed* (mean of 2) | 0.30 | 0.80 |" in table
     assert not any(r.startswith("| her0.8_seed*") for r in table)  # one seed: no mean row
     assert runlog.main([str(tmp_path)]) == 0 and "her0_seed* (mean of 2)" in capsys.readouterr().out
+    assert runlog.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "sweep_curves.png").stat().st_size > 5_000
     empty = tmp_path / "empty"
     empty.mkdir()
     assert runlog.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err

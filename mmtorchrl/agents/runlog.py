@@ -5,6 +5,7 @@ run's TensorBoard events.
     python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
     python -m mmtorchrl.agents.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
     python -m mmtorchrl.agents.runlog <run dir> --plot         # (re)draw <run dir>/learning_curve.png
+    python -m mmtorchrl.agents.runlog outputs/multirun/<time> --plot  # + sweep_curves.png: every run's evaluations
 
 Every training run draws learning_curve.png into its run dir when it ends (train.py; needs
 train.logger.tensorboard=true), from the same events, so a resumed run's figure covers all of it.
@@ -178,17 +179,48 @@ def sweep_table(sweep_dir) -> str:
     return "\n".join(lines)
 
 
+def sweep_curves(sweep_dir, path=None) -> Path:
+    """Evaluation success against frames of every run of a multirun in one figure (default
+    <sweep dir>/sweep_curves.png), one line per run folder, labelled by its name."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
+    if not runs:
+        raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for d in runs:
+        h = eval_history(d)
+        if h:
+            ax.plot([e["frames"] for e in h], [e["success_rate"] for e in h], "o-", ms=3, label=d.name)
+    ax.set_xlabel("frames (motor-steps)")
+    ax.set_ylabel("evaluation success")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, loc="best")
+    fig.tight_layout()
+    path = Path(path) if path else Path(sweep_dir) / "sweep_curves.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir")
     ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
-    ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png")
+    ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png (a sweep: "
+                    "<sweep dir>/sweep_curves.png)")
     a = ap.parse_args(argv)
     try:
-        if a.plot:
+        if a.plot and (Path(a.run_dir) / "tb").is_dir():
             print(learning_curve(a.run_dir))
         if not (Path(a.run_dir) / "tb").is_dir() and Path(a.run_dir).is_dir():
             print("eval success by frames\n\n" + sweep_table(a.run_dir))
+            if a.plot:
+                print(sweep_curves(a.run_dir))
             return 0
         hist = eval_history(a.run_dir)
     except ConfigError as e:
