@@ -25,8 +25,8 @@ from pathlib import Path
 from ..physics.motors import ConfigError
 
 
-def eval_history(run_dir) -> list[dict]:
-    """[{frames, seconds, success_rate, mean_arrival_time}] for every evaluation of a run."""
+def _events(run_dir):
+    """A run's TensorBoard events (an EventAccumulator, loaded), or a ConfigError without tb/."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     tb = Path(run_dir) / "tb"
@@ -34,6 +34,29 @@ def eval_history(run_dir) -> list[dict]:
         raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
     ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
     ea.Reload()
+    return ea
+
+
+def _run_folders(sweep_dir) -> list[Path]:
+    """The run folders (with a tb/) of a multirun folder, sorted by name, or a ConfigError."""
+    runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
+    if not runs:
+        raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
+    return runs
+
+
+def save_figure(fig, path) -> Path:
+    """Write a matplotlib figure as PNG and release it."""
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def eval_history(run_dir) -> list[dict]:
+    """[{frames, seconds, success_rate, mean_arrival_time}] for every evaluation of a run."""
+    ea = _events(run_dir)
     tags = set(ea.Tags()["scalars"])
     if "eval/success_rate" not in tags:
         return []
@@ -57,25 +80,13 @@ CURVE_PANELS = (
 
 def _scalars(run_dir) -> dict:
     """{tag: (steps, values)} of a run's TensorBoard scalars."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    tb = Path(run_dir) / "tb"
-    if not tb.is_dir():
-        raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
-    ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
-    ea.Reload()
+    ea = _events(run_dir)
     return {t: ([e.step for e in ea.Scalars(t)], [e.value for e in ea.Scalars(t)]) for t in ea.Tags()["scalars"]}
 
 
 def learning_curve(run_dir, path=None) -> Path:
     """Draw `learning_curve_figure` to `path` (default <run dir>/learning_curve.png)."""
-    import matplotlib.pyplot as plt
-
-    fig = learning_curve_figure(run_dir)
-    path = Path(path) if path else Path(run_dir) / "learning_curve.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(learning_curve_figure(run_dir), path or Path(run_dir) / "learning_curve.png")
 
 
 def learning_curve_figure(run_dir):
@@ -162,9 +173,7 @@ def sweep_table(sweep_dir) -> str:
     """Markdown table of a multirun: one row per run folder (sorted by name) with its evaluation
     success at every evaluated frame count, then, for runs that differ only in their seed, the mean
     over those seeds ("<name>seed* [swept overrides]", with the number of seeds)."""
-    runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
-    if not runs:
-        raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
+    runs = _run_folders(sweep_dir)
     hists = {d.name: {h["frames"]: h["success_rate"] for h in eval_history(d)} for d in runs}
     frames = sorted({f for h in hists.values() for f in h})
     cell = lambda v: "–" if v is None else f"{v:.2f}"  # noqa: E731
@@ -187,9 +196,7 @@ def sweep_curves(sweep_dir, path=None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = sorted(d for d in Path(sweep_dir).iterdir() if (d / "tb").is_dir())
-    if not runs:
-        raise ConfigError(f"sweep dir: no run folders with a tb/ folder under {sweep_dir}")
+    runs = _run_folders(sweep_dir)
     fig, ax = plt.subplots(figsize=(7, 4))
     for d in runs:
         h = eval_history(d)
@@ -201,10 +208,7 @@ def sweep_curves(sweep_dir, path=None) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6, loc="best")
     fig.tight_layout()
-    path = Path(path) if path else Path(sweep_dir) / "sweep_curves.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path or Path(sweep_dir) / "sweep_curves.png")
 
 
 def main(argv=None) -> int:
@@ -214,10 +218,11 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png (a sweep: "
                     "<sweep dir>/sweep_curves.png)")
     a = ap.parse_args(argv)
+    one_run = (Path(a.run_dir) / "tb").is_dir()
     try:
-        if a.plot and (Path(a.run_dir) / "tb").is_dir():
+        if a.plot and one_run:
             print(learning_curve(a.run_dir))
-        if not (Path(a.run_dir) / "tb").is_dir() and Path(a.run_dir).is_dir():
+        if not one_run and Path(a.run_dir).is_dir():
             print("eval success by frames\n\n" + sweep_table(a.run_dir))
             if a.plot:
                 print(sweep_curves(a.run_dir))

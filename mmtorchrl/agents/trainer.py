@@ -373,15 +373,12 @@ class Trainer:
         """learning_curve.png (from the run's TensorBoard events, so all of a resumed run) and
         policy_map.png (the final actor) in the run dir. A figure that fails to draw costs a warning,
         not the finished run."""
-        import matplotlib.pyplot as plt
-
-        from .runlog import learning_curve
+        from .runlog import learning_curve, save_figure
 
         try:
             learning_curve(self.run_dir)
-            fig = policy_map_figure(self.actor, self.net, self.device, title=f"{self.frames} frames")
-            fig.savefig(self.run_dir / "policy_map.png", dpi=110)
-            plt.close(fig)
+            save_figure(policy_map_figure(self.actor, self.net, self.device, title=f"{self.frames} frames"),
+                  self.run_dir / "policy_map.png")
         except Exception as e:  # noqa: BLE001
             print(f"warning: run figures not drawn ({type(e).__name__}: {e})", file=sys.stderr)
 
