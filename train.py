@@ -9,11 +9,13 @@
 
 The run dir (TensorBoard in tb/, checkpoints/last.pt and best.pt) is outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>.
 """
+import os
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 
 from mmtorchrl.agents.trainer import train
-from mmtorchrl.cli import one_line_errors
+from mmtorchrl.cli import check_group_choices, one_line_errors
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
@@ -26,4 +28,5 @@ def main(cfg):
 
 
 if __name__ == "__main__":
+    check_group_choices(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"))
     main()

@@ -198,13 +198,31 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
 @pytest.mark.parametrize("script,override,line", [
     ("train.py", "agent.batch_size=0", "error: agent.batch_size: must be an integer >= 1, got 0"),
     ("evaluate.py", "policies=[no_such_policy]", "error: load_policy: 'no_such_policy' is neither"),
+    # an unknown config-group option: Hydra's own message is several lines (mmtorchrl.cli.check_group_choices)
+    ("train.py", "motor=hovercraft", "error: motor: unknown option 'hovercraft'; allowed: full_control, rotor, translator"),
+    ("train.py", "-m motor=rotor,hovercraft", "error: motor: unknown option 'hovercraft'; allowed: full_control, rotor, translator"),
+    ("train.py", "experiment=free_rotor_R7", "error: experiment: unknown option 'free_rotor_R7'; allowed: cross_full_control,"),
+    ("train.py", "hydra/launcher=nope", "error: hydra/launcher: unknown option 'nope'; allowed: basic, joblib, local, slurm,"),
+    ("evaluate.py", "evaluate=huge", "error: evaluate: unknown option 'huge'; allowed: paper, tiny"),
 ])
 def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path):
     import subprocess
     import sys
 
     root = os.path.abspath(os.path.join(CONF, ".."))
-    r = subprocess.run([sys.executable, script, override, f"hydra.run.dir={tmp_path}"], cwd=root,
+    r = subprocess.run([sys.executable, script, *override.split(), f"hydra.run.dir={tmp_path}"], cwd=root,
                        capture_output=True, text=True, timeout=300)
     err = [x for x in r.stderr.splitlines() if x.strip()]
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
+    if "unknown option" in line:  # refused before Hydra starts, so before it writes the run dir
+        assert not any(tmp_path.iterdir())
+
+
+def test_group_check_lets_good_and_non_group_overrides_through():
+    """Known options, sweeps of them, deletions, plain keys and malformed overrides pass the check
+    (a malformed one is left to Hydra's parser error)."""
+    from mmtorchrl.cli import check_group_choices
+
+    for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel"], ["~env.lam"],
+                 ["experiment=_base"], ["hydra/launcher=joblib"], ["motor=glob(*)"], ["motor=[oops"], []):
+        check_group_choices(CONF, argv)  # raises SystemExit on a refused option
