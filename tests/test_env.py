@@ -1,6 +1,7 @@
 """MotorEnv: specs, tasks, resets, collector, seeding, devices."""
 import math
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -107,6 +108,72 @@ def test_reset_samples_valid_starts_and_goals_within_max_distance(world):
         assert is_valid_position(env.prepared_map, td["pose"][:, :2]).all()
         assert is_valid_position(env.prepared_map, td["desired_goal"]).all()
     assert not td["done"].any()
+
+
+def _bfs_regions(free, periodic):
+    """Reference labelling: breadth-first search over 8-neighbours, one cell at a time."""
+    from collections import deque
+
+    H, W = free.shape
+    lab, n = np.zeros((H, W), int), 0
+    for i in range(H):
+        for j in range(W):
+            if free[i, j] and not lab[i, j]:
+                n += 1
+                lab[i, j], todo = n, deque([(i, j)])
+                while todo:
+                    a, b = todo.popleft()
+                    for x in (a - 1, a, a + 1):
+                        for y in (b - 1, b, b + 1):
+                            y = y % W if periodic else y
+                            if 0 <= x < H and 0 <= y < W and free[x, y] and not lab[x, y]:
+                                lab[x, y] = n
+                                todo.append((x, y))
+    return lab
+
+
+def test_connected_regions_equal_a_flood_fill_and_are_ordered_by_size():
+    from mmtorchrl.physics.maps import connected_regions
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        H, W = rng.integers(1, 30, 2)
+        free, periodic = rng.random((H, W)) < rng.uniform(0.3, 0.7), bool(rng.integers(2))
+        ours, ref = connected_regions(free, periodic), _bfs_regions(free, periodic)
+        assert ((ours > 0) == free).all()
+        # the same partition: every region of one is exactly one region of the other
+        assert len(set(zip(ours[free].tolist(), ref[free].tolist()))) == ours.max() == ref.max()
+        sizes = np.bincount(ours[free])[1:]
+        assert (np.diff(sizes) <= 0).all()
+    ring = np.zeros((3, 6), bool)
+    ring[:, 0] = ring[:, 5] = True  # two columns joined only across the wrap
+    assert connected_regions(ring, periodic=True).max() == 1 and connected_regions(ring).max() == 2
+
+
+@pytest.mark.parametrize("world", ["square_channel", "cross_channel"])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_shipped_channels_are_one_region(world, periodic):
+    from mmtorchrl.envs import make_obstacle_map
+
+    assert make_obstacle_map(world, periodic=periodic).num_regions == 1
+
+
+def test_a_map_split_by_a_wall_draws_starts_and_goals_in_one_region(tmp_path):
+    """A wall across a user map leaves two rooms that a motor cannot cross between: every episode
+    starts and ends in the larger one (before: start and goal could be drawn in different rooms,
+    an episode no controller can finish), with a warning that says so."""
+    grid = np.zeros((40, 60), np.uint8)
+    grid[:, 35] = 1  # rooms y < 35 (larger) and y > 35
+    path = tmp_path / "two_rooms.npy"
+    np.save(path, grid)
+    with pytest.warns(UserWarning, match="split into 2 regions"):
+        env = MotorEnv(motor="full_control", world=str(path), num_envs=2048, seed=0)
+    env.max_target_distance = 60.0
+    for _ in range(3):
+        td = env.reset()
+        assert (td["pose"][:, 1] < 35).all() and (td["desired_goal"][:, 1] < 35).all()
+        assert (env.prepared_map.region_at(td["desired_goal"]) == 1).all()
+        assert is_valid_position(env.prepared_map, td["desired_goal"]).all()
 
 
 def test_min_target_distance_keeps_targets_far():

@@ -37,8 +37,10 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
                       generator: torch.Generator, device, tries: int = 32):
     """Start poses (n, 3) and goals (n, 2) in free space, goals at distance in
     [min_distance, max(max_distance, min_distance)] from the start (uniform in distance and
-    direction). In a map, starts are uniform over the points where a motor fits and goals are
-    rejection-sampled there (a motor whose `tries` candidates all miss gets a random valid goal)."""
+    direction). In a map, starts are uniform over the points where a motor fits in its largest
+    connected region (`ObstacleMap.regions`: a goal in another region could never be reached) and
+    goals are rejection-sampled there (a motor whose `tries` candidates all miss gets a random
+    valid goal)."""
     f = dict(device=device, generator=generator)
     theta = (torch.rand(n, **f) * 2 - 1) * math.pi
     hi = max(float(max_distance), float(min_distance))
@@ -52,14 +54,14 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
         start = torch.zeros(n, 2, device=device)
         goal = start + offsets((n,))
         return torch.cat([start, theta[:, None]], -1), goal
-    pts = omap.free_points(CONTACT)
+    pts = omap.free_points(CONTACT, region=1)
     cell = 1.0 / omap.res
     def random_valid(k):
         idx = torch.randint(len(pts), (k,), **f)
         return pts[idx] + (torch.rand(k, 2, **f) - 0.5) * cell
     start = random_valid(n)
     cand = start[:, None, :] + offsets((n, tries))
-    ok = omap.clearance_at(cand) >= CONTACT
+    ok = (omap.clearance_at(cand) >= CONTACT) & (omap.region_at(cand) == 1)
     first = torch.argmax(ok.to(torch.int8), dim=1)
     goal = cand[torch.arange(n, device=device), first]
     miss = ~ok.any(dim=1)

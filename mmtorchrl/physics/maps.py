@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,6 +118,10 @@ class ObstacleMap:
                when periodic; p = pad is enough for the 5x5 force window and the sensor crop.
     clearance: (H*s, W*s) float, a lower bound of the distance from any point of each 1/s-sized
                cell to the nearest obstacle pixel centre, capped at CLEARANCE_CAP.
+    regions:   (H*s, W*s) int32, the connected regions of the cells where a motor fits everywhere
+               (clearance >= CONTACT), 1 the largest, then by size; 0 where it does not fit. A
+               motor cannot cross from one region to another; starts and targets are drawn in
+               region 1 (`sample_start_goal`).
     """
 
     grid: torch.Tensor
@@ -125,6 +130,7 @@ class ObstacleMap:
     periodic: bool
     clearance: torch.Tensor
     res: int
+    regions: torch.Tensor
     _neighbors: tuple | None = None
     _free_points: dict | None = None
 
@@ -134,7 +140,7 @@ class ObstacleMap:
 
     def to(self, device) -> "ObstacleMap":
         return ObstacleMap(self.grid.to(device), self.padded.to(device), self.pad, self.periodic,
-                           self.clearance.to(device), self.res, self._neighbors)
+                           self.clearance.to(device), self.res, self.regions.to(device), self._neighbors)
 
     def neighbor_table(self):
         """For every padded cell, the offsets of the obstacle pixels in its 5x5 window (every
@@ -168,28 +174,45 @@ class ObstacleMap:
             ok = ok & (xy[..., 1] >= -0.5) & (xy[..., 1] < W - 0.5)
         return ok & torch.isfinite(xy).all(-1)
 
-    def clearance_at(self, xy: torch.Tensor) -> torch.Tensor:
-        """Clearance lower bound at points xy (..., 2); 0 outside the map."""
+    def _cell_lookup(self, grid: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
+        """grid (H*s, W*s) read at the cells of points xy (..., 2); 0 outside the map."""
         H, W = self.grid.shape
         s = self.res
         x = xy[..., 0]
         y = self.wrap_y(xy[..., 1])
         ci = torch.floor((x + 0.5) * s).clamp(0, H * s - 1).long()
         cj = torch.floor((y + 0.5) * s).clamp(0, W * s - 1).long()
-        c = self.clearance[ci, cj]
+        c = grid[ci, cj]
         return torch.where(self.in_bounds(xy), c, torch.zeros_like(c))
 
-    def free_points(self, min_clearance: float = CONTACT) -> torch.Tensor:
-        """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2).
+    def clearance_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Clearance lower bound at points xy (..., 2); 0 outside the map."""
+        return self._cell_lookup(self.clearance, xy)
 
-        Cached per threshold (resets call it often)."""
+    def region_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Connected region (see `regions`) of points xy (..., 2); 0 where a motor does not fit."""
+        return self._cell_lookup(self.regions, xy)
+
+    @property
+    def num_regions(self) -> int:
+        return int(self.regions.max())
+
+    def free_points(self, min_clearance: float = CONTACT, region: int | None = None) -> torch.Tensor:
+        """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2); with
+        `region`, only those of that connected region.
+
+        Cached per threshold and region (resets call it often)."""
         if self._free_points is None:
             self._free_points = {}
-        if min_clearance not in self._free_points:
+        key = (min_clearance, region)
+        if key not in self._free_points:
             s = self.res
-            idx = torch.nonzero(self.clearance >= min_clearance + 0.5 / s * math.sqrt(2.0))
-            self._free_points[min_clearance] = (idx.to(torch.float32) + 0.5) / s - 0.5
-        return self._free_points[min_clearance]
+            ok = self.clearance >= min_clearance + 0.5 / s * math.sqrt(2.0)
+            if region is not None:
+                ok = ok & (self.regions == region)
+            idx = torch.nonzero(ok)
+            self._free_points[key] = (idx.to(torch.float32) + 0.5) / s - 0.5
+        return self._free_points[key]
 
 
 def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 4, device="cpu") -> ObstacleMap:
@@ -212,7 +235,68 @@ def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 
     if not bool((clearance >= CONTACT + 0.5 / res * math.sqrt(2.0)).any()):
         raise ConfigError("world: map has no free space where a motor (radius 1a) fits: "
                           "it needs a point at least 2a from every obstacle pixel centre")
-    return ObstacleMap(g.to(device), padded.to(device), pad, periodic, clearance.to(device), res)
+    regions = torch.from_numpy(connected_regions((clearance >= CONTACT).numpy(), periodic))
+    if int(regions.max()) > 1:
+        share = float((regions == 1).sum()) / float((regions > 0).sum())
+        warnings.warn(f"world: the map's free space is split into {int(regions.max())} regions that a motor "
+                      f"cannot cross between; starts and targets are drawn in the largest "
+                      f"({100 * share:.0f}% of the free area)", stacklevel=2)
+    return ObstacleMap(g.to(device), padded.to(device), pad, periodic, clearance.to(device), res, regions.to(device))
+
+
+def connected_regions(free: np.ndarray, periodic: bool = False) -> np.ndarray:
+    """Labels (H, W) int32 of the 8-connected regions of a boolean grid, 1 the largest then by size
+    (ties by first cell in row-major order), 0 where not free; axis 1 wraps when `periodic`.
+
+    Union-find over the runs of free cells in each row: a run joins the runs of the row above that
+    it touches, diagonals included. Python over runs, not cells: a few ms for the channels."""
+    H, W = free.shape
+    parent: list[int] = []
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    def union(a, b):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+
+    rows = []
+    for i in range(H):
+        d = np.diff(np.concatenate([[0], free[i].astype(np.int8), [0]]))
+        cur = []
+        for s, e in zip(np.flatnonzero(d == 1).tolist(), (np.flatnonzero(d == -1) - 1).tolist()):
+            parent.append(len(parent))
+            cur.append((s, e, len(parent) - 1))
+        if periodic and len(cur) > 1 and cur[0][0] == 0 and cur[-1][1] == W - 1:
+            union(cur[0][2], cur[-1][2])  # one run across the wrap
+        if rows and rows[-1] and cur:
+            prev, p, q = rows[-1], 0, 0
+            while p < len(prev) and q < len(cur):
+                (a0, a1, ia), (b0, b1, ib) = prev[p], cur[q]
+                if b0 <= a1 + 1 and a0 <= b1 + 1:
+                    union(ia, ib)
+                p, q = p + (a1 <= b1), q + (b1 <= a1)  # drop the run that ends first (both if level)
+            if periodic:  # diagonal neighbours across the wrap
+                if prev[-1][1] == W - 1 and cur[0][0] == 0:
+                    union(prev[-1][2], cur[0][2])
+                if cur[-1][1] == W - 1 and prev[0][0] == 0:
+                    union(cur[-1][2], prev[0][2])
+        rows.append(cur)
+    roots = [find(k) for k in range(len(parent))]
+    size: dict[int, int] = {}
+    for cur in rows:
+        for s, e, k in cur:
+            size[roots[k]] = size.get(roots[k], 0) + e - s + 1
+    label = {r: n + 1 for n, r in enumerate(sorted(size, key=lambda r: (-size[r], r)))}
+    out = np.zeros((H, W), dtype=np.int32)
+    for i, cur in enumerate(rows):
+        for s, e, k in cur:
+            out[i, s:e + 1] = label[roots[k]]
+    return out
 
 
 def _clearance_grid(padded: torch.Tensor, pad: int, H: int, W: int, res: int) -> torch.Tensor:
