@@ -15,7 +15,7 @@ import os
 import hydra
 from omegaconf import DictConfig
 
-from mmtorchrl.cli import check_group_choices, one_line_errors
+from mmtorchrl.cli import check_overrides, one_line_errors
 from mmtorchrl.eval.report import evaluate
 
 
@@ -29,5 +29,5 @@ def main(cfg: DictConfig):
 
 
 if __name__ == "__main__":
-    check_group_choices(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf/eval"))
+    check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf/eval"), "evaluate")
     main()

@@ -15,7 +15,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 
 from mmtorchrl.agents.trainer import train
-from mmtorchrl.cli import check_group_choices, one_line_errors
+from mmtorchrl.cli import check_overrides, one_line_errors
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
@@ -28,5 +28,5 @@ def main(cfg):
 
 
 if __name__ == "__main__":
-    check_group_choices(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"))
+    check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
     main()

@@ -23,40 +23,71 @@ def one_line_errors(fn):
     return wrapper
 
 
-def check_group_choices(config_dir: str, argv: list[str] | None = None) -> None:
-    """Exit with one line on stderr (status 2) when a command-line override picks an option that a
-    config group does not have (`motor=hovercraft`, `-m world=square_channel,foo`): Hydra's own
-    message for it is several lines (the options and its search path). Call it before the
-    @hydra.main function; the options come from Hydra's config repository over `config_dir` (its
-    plugins' groups such as hydra/launcher included). Anything else, a malformed override too, is
-    left to Hydra."""
-    from hydra import initialize_config_dir
+def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None) -> None:
+    """Exit with one line on stderr (status 2) for a command line that Hydra would refuse with a
+    message of several lines (its options, search path, grammar link): an option that a config
+    group does not have (`motor=hovercraft`, `-m world=square_channel,foo`), a key the config does
+    not have (`train.log.progress=false`), a malformed override (`agent.mlp_hidden=[1,`). Call it
+    before the @hydra.main function. Group options come from Hydra's config repository over
+    `config_dir` (plugins' groups such as hydra/launcher included); keys from composing
+    `config_name` with the overrides (the first value of each sweep). Anything else is left to Hydra."""
+    from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
+    from hydra.errors import ConfigCompositionException, HydraException, OverrideParseException
+    from omegaconf import OmegaConf
+
+    def fail(msg):
+        print(f"error: {msg}", file=sys.stderr)
+        raise SystemExit(2)
 
     args = [a for a in (sys.argv[1:] if argv is None else argv) if "=" in a and not a.startswith("-")]
-    try:
-        overrides = OverridesParser.create().parse_overrides(args)
-    except HydraException:
-        return
+    parser, overrides = OverridesParser.create(), []
+    for a in args:
+        try:
+            overrides += parser.parse_overrides([a])
+        except OverrideParseException as exc:
+            why = str(exc).splitlines()[0]
+            fail(f"{a}: malformed override ({why}); grammar: https://hydra.cc/docs/advanced/override_grammar/basic/")
+        except HydraException:
+            return
     if not overrides:
         return
     with initialize_config_dir(config_dir=os.path.abspath(config_dir), version_base=None):
         loader = GlobalHydra.instance().config_loader()
+        single, groups = [], []  # one value per override (the first of a sweep), and the group picks
         for ovr in overrides:
-            group = ovr.key_or_group
-            if ovr.is_delete() or not loader.repository.group_exists(group):
-                continue
+            key, is_group = ovr.key_or_group, loader.repository.group_exists(ovr.key_or_group)
             if ovr.is_sweep_override():
-                if not ovr.is_choice_sweep() or ovr.value_type.name == "GLOB_CHOICE_SWEEP":
+                if not ovr.is_choice_sweep() and ovr.value_type.name != "RANGE_SWEEP":
+                    continue  # interval sweeps (optuna): nothing to pick
+                if ovr.value_type.name == "GLOB_CHOICE_SWEEP":
                     continue
                 picked = list(ovr.sweep_string_iterator())
             else:
-                picked = [ovr.get_value_element_as_str()]
-            options = loader.get_group_options(group)
-            unknown = [p for p in picked if p not in options and p != "null"]
-            if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
-                allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
-                print(f"error: {group}: unknown option {unknown[0]!r}; allowed: {allowed}", file=sys.stderr)
-                raise SystemExit(2)
+                picked = [ovr.get_value_element_as_str()] if not ovr.is_delete() else []
+            prefix = ovr.input_line[: len(ovr.input_line) - len(ovr.input_line.lstrip("+~"))]
+            line = f"{prefix}{key}={picked[0]}" if picked else ovr.input_line
+            if is_group:
+                options = loader.get_group_options(key)
+                unknown = [p for p in picked if p not in options and p != "null"]
+                if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
+                    allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
+                    fail(f"{key}: unknown option {unknown[0]!r}; allowed: {allowed}")
+                groups.append(line)
+            single.append(line)
+        try:
+            compose(config_name=config_name, overrides=single)
+        except ConfigCompositionException as exc:
+            missing = getattr(exc.__cause__, "full_key", None)
+            if not missing:
+                fail("; ".join(x.strip() for x in str(exc).splitlines() if x.strip()))
+            parent, _, name = missing.rpartition(".")
+            try:
+                node = OmegaConf.select(compose(config_name=config_name, overrides=groups), parent) if parent else None
+            except HydraException:
+                node = None
+            keys = f"; keys of {parent or 'the config'}: {', '.join(map(str, node.keys()))}" if hasattr(node, "keys") else ""
+            fail(f"{missing}: no such config key{keys} (a new key: +{missing}=...)")
+        except HydraException:
+            return

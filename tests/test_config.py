@@ -204,6 +204,13 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
     ("train.py", "experiment=free_rotor_R7", "error: experiment: unknown option 'free_rotor_R7'; allowed: cross_full_control,"),
     ("train.py", "hydra/launcher=nope", "error: hydra/launcher: unknown option 'nope'; allowed: basic, joblib, local, slurm,"),
     ("evaluate.py", "evaluate=huge", "error: evaluate: unknown option 'huge'; allowed: paper, tiny"),
+    # a key the config does not have, a malformed override: Hydra's messages are several lines too
+    ("train.py", "train.log.progress=false",
+     "error: train.log: no such config key; keys of train: threads, curriculum, eval, logger, checkpoint"),
+    ("train.py", "experiment=free_rotor_R1 motor.RR=2", "error: motor.RR: no such config key; keys of motor: name, R,"),
+    ("train.py", "-m motor.R=1,3 motor.RRR=1", "error: motor.RRR: no such config key; keys of motor: name, R,"),
+    ("train.py", "agent.mlp_hidden=[1,", "error: agent.mlp_hidden=[1,: malformed override"),
+    ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
 ])
 def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path):
     import subprocess
@@ -214,15 +221,16 @@ def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path
                        capture_output=True, text=True, timeout=300)
     err = [x for x in r.stderr.splitlines() if x.strip()]
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
-    if "unknown option" in line:  # refused before Hydra starts, so before it writes the run dir
+    if "unknown option" in line or "no such config key" in line or "malformed" in line:  # refused before
+        # Hydra starts, so before it writes the run dir
         assert not any(tmp_path.iterdir())
 
 
-def test_group_check_lets_good_and_non_group_overrides_through():
-    """Known options, sweeps of them, deletions, plain keys and malformed overrides pass the check
-    (a malformed one is left to Hydra's parser error)."""
-    from mmtorchrl.cli import check_group_choices
+def test_override_check_lets_good_overrides_through():
+    """Known options and keys, sweeps of them, additions, hydra's own keys and launcher plugins pass."""
+    from mmtorchrl.cli import check_overrides
 
-    for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel"], ["~env.lam"],
-                 ["experiment=_base"], ["hydra/launcher=joblib"], ["motor=glob(*)"], ["motor=[oops"], []):
-        check_group_choices(CONF, argv)  # raises SystemExit on a refused option
+    for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel", "motor.R=1,3,5"],
+                 ["+train.note=hello"], ["experiment=_base"], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+                 ["hydra.run.dir=/tmp/somewhere"], ["motor=glob(*)"], ["experiment=square_rotor_R5", "motor.R=3"], []):
+        check_overrides(CONF, "config", argv)  # raises SystemExit on a refused command line
