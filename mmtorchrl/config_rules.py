@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from omegaconf import OmegaConf
 
 from .physics.motors import ConfigError
@@ -29,7 +31,11 @@ KINDS = {
 }
 
 TRAIN_RULES = {
-    "env.seed": "int",
+    "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
+    "env.brownian": "bool", "env.translational_noise": "bool|null", "env.rotational_noise": "bool|null",
+    "world.periodic": "bool", "agent.channels_last": "bool", "agent.bf16": "bool", "replay.prioritized": "bool",
+    "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
+    "train.checkpoint.save_replay": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0",
     "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
@@ -44,12 +50,12 @@ TRAIN_RULES = {
     "replay.max_carry": "int>=1",
     "train.threads": "int>=1|null",
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
-    "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int",
+    "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
     "train.eval.max_distance": ">0|null", "train.checkpoint.every_frames": "int>=0",
 }
 
 EVALUATE_RULES = {
-    "seed": "int",
+    "seed": "int>=0", "progress": "bool", "tensorboard": "bool", "evaluate.local.animation": "bool",
     "evaluate.policy_maps.extent": ">0", "evaluate.policy_maps.points": "int>=2",
     "evaluate.local.duration": ">0", "evaluate.local.animation_frames": "int>=1",
     "evaluate.local.ahead_distance": ">0", "evaluate.local.runs": "int>=1",
@@ -70,7 +76,7 @@ EVALUATE_RULES = {
 
 def check_value(key: str, value, rule):
     """Raise ConfigError unless `value` satisfies `rule`: a KINDS key, optionally with '|null';
-    'list of <KINDS key>' (a non-empty list); or a tuple of the allowed strings."""
+    'bool'; 'list of <KINDS key>' (a non-empty list); or a tuple of the allowed strings."""
     if isinstance(rule, tuple):
         if value not in rule:
             raise ConfigError(f"{key}: unknown {value!r}; allowed: {', '.join(rule)}")
@@ -84,6 +90,10 @@ def check_value(key: str, value, rule):
         return
     kind, _, null = rule.partition("|")
     if value is None and null == "null":
+        return
+    if kind == "bool":  # `periodic=yes` or `brownian=maybe` arrive as strings, which are all "true"
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"{key}: must be true or false{' or null' if null else ''}, got {value!r}")
         return
     integer, test, words = KINDS[kind]
     words += " or null" if null else ""

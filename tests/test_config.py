@@ -75,6 +75,11 @@ BAD = [
     (dict(backend="fortran"), "env.backend", "auto, torch, numba"),
     (dict(min_target_distance=0.5), "env.min_target_distance", ">= the arrival threshold"),
     (dict(min_target_distance=float("nan")), "env.min_target_distance", ">= the arrival threshold"),
+    # a string is "true" in Python: brownian="maybe" and periodic="yes" ran before, as True
+    (dict(brownian="maybe"), "env.brownian", "true or false"),
+    (dict(world="square_channel", periodic="yes"), "world.periodic", "true or false"),
+    (dict(rotational_noise=1), "env.rotational_noise", "true or false or null"),
+    (dict(seed=-1), "env.seed", ">= 0"),
 ]
 
 
@@ -158,6 +163,10 @@ def test_experiments_cover_the_shipped_line_up():
     ("agent.mlp_hidden=[64,0]", "agent.mlp_hidden[1]", "an integer >= 1"),
     ("agent.mlp_hidden=[]", "agent.mlp_hidden", "a non-empty list"),
     ("agent.loss_function=huber", "agent.loss_function", "allowed: l2, smooth_l1, l1"),
+    ("env.seed=-1", "env.seed", "an integer >= 0"),  # was numpy's "expected non-negative integer" traceback
+    ("env.brownian=maybe", "env.brownian", "true or false"),  # was accepted (a non-empty string is true)
+    ("world.periodic=yes", "world.periodic", "true or false"),
+    ("train.logger.progress=off", "train.logger.progress", "true or false"),
 ])
 def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
     from mmtorchrl.agents.trainer import Trainer
@@ -180,7 +189,8 @@ def test_integer_fields_accept_a_whole_float_from_the_command_line():
 
 
 @pytest.mark.parametrize("override,field", [
-    ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"),
+    ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"), ("seed=-3", "seed"),
+    ("progress=nope", "progress"),
     ("evaluate.localization.lambdas=[0.1,-1]", "evaluate.localization.lambdas[1]"),
     ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
 ])

@@ -17,6 +17,7 @@ collection, updates, evaluations, checkpoints. A resumed run's pause shows as a 
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import re
 import sys
@@ -33,7 +34,13 @@ def _events(run_dir):
     if not tb.is_dir():
         raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
     ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
-    ea.Reload()
+    log = logging.getLogger("tensorboard")  # its INFO "No path found after <file>" ends every run's output
+    level = log.level
+    log.setLevel(max(level, logging.WARNING))
+    try:
+        ea.Reload()
+    finally:
+        log.setLevel(level)
     return ea
 
 

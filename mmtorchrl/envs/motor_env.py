@@ -13,6 +13,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from ..config_rules import check_value
 from ..physics.integrators import free_space_step
 from ..physics.maps import ObstacleMap
 from ..physics.motors import (
@@ -74,6 +75,10 @@ class MotorEnv(EnvBase):
             raise ConfigError(f"env.num_envs: must be an integer >= 1, got {num_envs!r}")
         if not isinstance(sensor_size, int) or isinstance(sensor_size, bool) or sensor_size < 2:
             raise ConfigError(f"env.sensor_size (W): sensor window must be an integer >= 2, got {sensor_size!r}")
+        for key, value, rule in (("env.brownian", brownian, "bool"), ("env.translational_noise", translational_noise, "bool|null"),
+                                 ("env.rotational_noise", rotational_noise, "bool|null"), ("world.periodic", periodic, "bool"),
+                                 ("env.seed", seed, "int>=0|null")):
+            check_value(key, value, rule)
         if backend not in ("auto", "torch", "numba"):
             raise ConfigError(f"env.backend: unknown backend {backend!r}; allowed: auto, torch, numba")
         try:
