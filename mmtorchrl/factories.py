@@ -12,7 +12,9 @@ def _get(cfg, path: str, default=...):
         except Exception:
             if default is not ...:
                 return default
-            raise ConfigError(f"{path}: missing from the config") from None
+            hint = " (world=map needs the map file: world.name=path/to/map.png or .npy)" if path == "world.name" else \
+                f" (set it: {path}=...)"
+            raise ConfigError(f"{path}: missing from the config{hint}") from None
     return node
 
 
@@ -27,13 +29,13 @@ def make_env(cfg, **overrides):
         motor=_get(cfg, "motor.name"),
         R=_get(cfg, "motor.R", None),
         world=_get(cfg, "world.name"),
-        periodic=bool(_get(cfg, "world.periodic", False)),
+        periodic=_get(cfg, "world.periodic", False),  # MotorEnv checks it is a bool ("yes" is not)
         task=_get(cfg, "task.name"),
-        threshold=float(_get(cfg, "task.threshold", 1.0)),
-        T_c=float(_get(cfg, "task.T_c", 5.0)),
+        threshold=_get(cfg, "task.threshold", 1.0),
+        T_c=_get(cfg, "task.T_c", 5.0),
         num_envs=_get(cfg, "env.num_envs", 1),
         lam=_get(cfg, "env.lam", None),
-        brownian=bool(_get(cfg, "env.brownian", True)),
+        brownian=_get(cfg, "env.brownian", True),
         translational_noise=_get(cfg, "env.translational_noise", None),
         rotational_noise=_get(cfg, "env.rotational_noise", None),
         max_steps=_get(cfg, "env.max_steps", _get(cfg, "motor.max_steps", 100)),

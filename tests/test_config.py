@@ -80,6 +80,8 @@ BAD = [
     (dict(world="square_channel", periodic="yes"), "world.periodic", "true or false"),
     (dict(rotational_noise=1), "env.rotational_noise", "true or false or null"),
     (dict(seed=-1), "env.seed", ">= 0"),
+    (dict(threshold="abc"), "task.threshold", "a number > 0"),  # was a TypeError from the comparison
+    (dict(task="timed_arrival", T_c=-1), "task.T_c", "a number >= 0"),
 ]
 
 
@@ -96,6 +98,8 @@ def test_bad_input_gives_one_line_error_naming_field(tmp_path, kwargs, field, al
 @pytest.mark.parametrize("override,field", [
     ("motor.name=hovercraft", "motor"), ("motor.R=-1", "motor.R"), ("env.lam=-2", "env.lam"),
     ("env.sensor_size=1", "env.sensor_size"), ("world.name=/no/such/map.npy", "world"), ("task.name=x", "task"),
+    ("task.threshold=abc", "task.threshold"), ("world.periodic=yes", "world.periodic"), ("env.brownian=maybe", "env.brownian"),
+    ("world=map", "world.name"),  # no map file given: says how to give one
 ])
 def test_bad_config_values_through_make_env(override, field):
     with pytest.raises(ConfigError) as info:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..config_rules import check_value
 from ..physics.motors import ConfigError
 from ..physics.sensor import local_target
 
@@ -27,12 +28,11 @@ class TaskSpec:
     def __post_init__(self):
         if self.name not in TASKS:
             raise ConfigError(f"task: unknown task {self.name!r}; allowed: {', '.join(TASKS)}")
-        if not self.threshold > 0:
-            raise ConfigError(f"task.threshold: arrival radius must be > 0, got {self.threshold!r}")
-        if not self.T_c >= 0:
-            raise ConfigError(f"task.T_c: arrival time constraint must be >= 0, got {self.T_c!r}")
-        if not self.target_range > 0:
-            raise ConfigError(f"task.target_range: must be > 0, got {self.target_range!r}")
+        check_value("task.threshold", self.threshold, ">0")  # the arrival radius (a)
+        check_value("task.T_c", self.T_c, ">=0")  # the earliest allowed arrival (tau)
+        check_value("task.target_range", self.target_range, ">0")
+        for key in ("threshold", "T_c", "target_range"):  # 5 from a config is the float 5.0
+            object.__setattr__(self, key, float(getattr(self, key)))
 
     @property
     def terminates_on_arrival(self) -> bool:
