@@ -386,6 +386,29 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
                      f"resume={mmtorchrl.agents.checkpoint.PRETRAINED_DIR / 'free_rotor_R1.pt'}"), run_dir=other)
 
 
+def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue(tmp_path):
+    """A resume whose config builds other networks (agent.mlp_hidden) or another loss (agent=td3) was a
+    shape error deep inside tensordict; a resume without the run's overrides names them."""
+    from mmtorchrl import ConfigError
+    from mmtorchrl.agents.trainer import Trainer
+
+    run = tmp_path / "run"
+    train(_cfg("motor=rotor", "motor.R=3", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run)
+    (run / ".hydra").mkdir()
+    (run / ".hydra" / "overrides.yaml").write_text("- motor=rotor\n- motor.R=3\n- hydra.run.dir=somewhere\n")
+    ck = run / "checkpoints" / "last.pt"
+    cases = [(["motor=rotor", "motor.R=3", "agent.mlp_hidden=[16]"],
+              "agent.mlp_hidden=[32, 32], config has agent.mlp_hidden=[16]"),
+             (["motor=rotor", "motor.R=3", "agent=td3"], "agent.loss='ddpg', config has agent.loss='td3'"),
+             ([], f"motor='rotor', config has motor='full_control'; continue it with: "
+                  f"python train.py motor=rotor motor.R=3 resume={ck}")]
+    for overrides, msg in cases:
+        with pytest.raises(ConfigError) as info:
+            Trainer(_cfg(*overrides, f"resume={ck}", "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+        assert msg in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert load_checkpoint(ck)["frames"] == 256  # nothing written over
+
+
 def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
 

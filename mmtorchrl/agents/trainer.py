@@ -77,6 +77,19 @@ def _arrival(ev: dict) -> float:
     return a if a == a else float("inf")
 
 
+def _resume_command(ck: dict, path) -> str:
+    """'; continue it with: python train.py <the run's own overrides> resume=<path>' from the run dir's
+    .hydra/overrides.yaml (resume= takes the config from the command line, so the run's overrides
+    must be repeated), or '' when the run dir has none."""
+    run_dir = Path(ck.get("run_dir") or Path(str(ck["path"])).resolve().parent.parent)
+    try:
+        overrides = OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
+    except (OSError, ValueError):
+        return ""
+    keep = [str(o) for o in overrides if not str(o).startswith(("resume=", "hydra.", "hydra/"))]
+    return f"; continue it with: python train.py {' '.join(keep + [f'resume={path}'])}"
+
+
 class Trainer:
     """Owns every training object; `run()` trains to cfg.collector.total_frames."""
 
@@ -152,10 +165,21 @@ class Trainer:
         if missing:
             raise ConfigError(f"resume: {ck['path']!r} is a policy file (shipped or exported), not a training "
                               f"checkpoint: it lacks {', '.join(missing)}; resume from a run's checkpoints/last.pt")
+        hint = _resume_command(ck, path)
         for k in ("motor", "world", "task", "W"):
             if ck["meta"].get(k) != self.env.meta.get(k):
                 raise ConfigError(f"resume: checkpoint trained {k}={ck['meta'].get(k)!r}, config has "
-                                  f"{k}={self.env.meta.get(k)!r}")
+                                  f"{k}={self.env.meta.get(k)!r}{hint}")
+        # the networks and the loss must be the ones the state was saved from (else a shape error deep in tensordict)
+        theirs, ours = ck.get("net") or {}, self.net.to_dict()
+        ck_loss = ((ck.get("config") or {}).get("agent") or {}).get("loss")
+        pairs = [(f"agent.{k}" if k in ("encoder", "target_units", "merge_units", "mlp_hidden") else k, theirs[k], ours[k])
+                 for k in ours if k in theirs and k != "channels_last"]  # channels_last: memory layout only
+        pairs.append(("agent.loss", ck_loss, self.cfg.agent.get("loss")))
+        for key, was, now in pairs:
+            if was is not None and was != now:
+                raise ConfigError(f"resume: checkpoint trained {key}={was!r}, config has {key}={now!r}"
+                                  f"{hint or '; resume with the run settings or start a new run'}")
         self.loss.load_state_dict(ck["loss"])
         self.opt_actor.load_state_dict(ck["opt_actor"])
         self.opt_critic.load_state_dict(ck["opt_critic"])
