@@ -67,7 +67,8 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
             else:
                 picked = [ovr.get_value_element_as_str()] if not ovr.is_delete() else []
             prefix = ovr.input_line[: len(ovr.input_line) - len(ovr.input_line.lstrip("+~"))]
-            line = f"{prefix}{key}={picked[0]}" if picked else ovr.input_line
+            package = f"@{ovr.package}" if ovr.package is not None else ""
+            line = f"{prefix}{key}{package}={picked[0]}" if picked else ovr.input_line
             if is_group:
                 options = loader.get_group_options(key)
                 unknown = [p for p in picked if p not in options and p != "null"]
@@ -81,8 +82,8 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
         except ConfigCompositionException as exc:
             missing = getattr(exc.__cause__, "full_key", None)
             if not missing:
-                fail("; ".join(x.strip() for x in str(exc).splitlines() if x.strip()))
-            parent, _, name = missing.rpartition(".")
+                fail(" ".join(x.strip() for x in str(exc).splitlines() if x.strip()))  # Hydra's lines are sentences
+            parent = missing.rpartition(".")[0]
             try:
                 node = OmegaConf.select(compose(config_name=config_name, overrides=groups), parent) if parent else None
             except HydraException:
