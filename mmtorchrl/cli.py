@@ -27,7 +27,9 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
     """Exit with one line on stderr (status 2) for a command line that Hydra would refuse with a
     message of several lines (its options, search path, grammar link): an option that a config
     group does not have (`motor=hovercraft`, `-m world=square_channel,foo`), a key the config does
-    not have (`train.log.progress=false`), a malformed override (`agent.mlp_hidden=[1,`). Call it
+    not have (`train.log.progress=false`), a malformed override (`agent.mlp_hidden=[1,`); and one
+    that Hydra accepts but that does nothing: `key={}` on a node with keys, which Hydra merges into
+    it rather than clearing it (`'collector.demo_baseline_params={}'` kept a recipe's rule). Call it
     before the @hydra.main function. Group options come from Hydra's config repository over
     `config_dir` (plugins' groups such as hydra/launcher included); keys from composing
     `config_name` with the overrides (the first value of each sweep). Anything else is left to Hydra."""
@@ -78,7 +80,7 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 groups.append(line)
             single.append(line)
         try:
-            compose(config_name=config_name, overrides=single)
+            cfg = compose(config_name=config_name, overrides=single)
         except ConfigCompositionException as exc:
             missing = getattr(exc.__cause__, "full_key", None)
             if not missing:
@@ -92,3 +94,12 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
             fail(f"{missing}: no such config key{keys} (a new key: +{missing}=...)")
         except HydraException:
             return
+        for ovr in overrides:  # `key={}` merges into the node instead of clearing it: a silent no-op
+            if ovr.is_sweep_override() or ovr.is_delete() or not isinstance(ovr.value(), dict) or ovr.value():
+                continue
+            node = OmegaConf.select(cfg, ovr.key_or_group)
+            if OmegaConf.is_dict(node) and len(node):
+                names = ", ".join(map(str, node.keys()))
+                fail(f"{ovr.key_or_group}={{}}: Hydra merges it into {ovr.key_or_group} instead of clearing it, so its "
+                     f"keys stay ({names}); remove one with ~{ovr.key_or_group}.<key>, or set it: "
+                     f"{ovr.key_or_group}.<key>=...")

@@ -225,6 +225,9 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
     ("train.py", "-m motor.R=1,3 motor.RRR=1", "error: motor.RRR: no such config key; keys of motor: name, R,"),
     ("train.py", "agent.mlp_hidden=[1,", "error: agent.mlp_hidden=[1,: malformed override"),
     ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
+    # accepted by Hydra but a no-op: it merges {} into the recipe's dict (a 2026-12-15 run kept translator_rule: cone)
+    ("train.py", "experiment=cross_translator collector.demo_baseline_params={}",
+     "error: collector.demo_baseline_params={}: Hydra merges it into collector.demo_baseline_params instead of clearing it"),
 ])
 def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path):
     import subprocess
@@ -235,7 +238,7 @@ def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path
                        capture_output=True, text=True, timeout=300)
     err = [x for x in r.stderr.splitlines() if x.strip()]
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
-    if "unknown option" in line or "no such config key" in line or "malformed" in line:  # refused before
+    if any(w in line for w in ("unknown option", "no such config key", "malformed", "merges")):  # refused before
         # Hydra starts, so before it writes the run dir
         assert not any(tmp_path.iterdir())
 
@@ -246,5 +249,6 @@ def test_override_check_lets_good_overrides_through():
 
     for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel", "motor.R=1,3,5"],
                  ["+train.note=hello"], ["experiment=_base"], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
-                 ["hydra.run.dir=/tmp/somewhere"], ["motor=glob(*)"], ["experiment=square_rotor_R5", "motor.R=3"], []):
+                 ["hydra.run.dir=/tmp/somewhere"], ["motor=glob(*)"], ["experiment=square_rotor_R5", "motor.R=3"],
+                 ["collector.demo_baseline_params={}"], []):  # {} on an empty dict: nothing to keep
         check_overrides(CONF, "config", argv)  # raises SystemExit on a refused command line
