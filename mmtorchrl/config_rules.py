@@ -64,6 +64,7 @@ EVALUATE_RULES = {
     "evaluate.free_space.record_every": "int>=1", "evaluate.free_space.show": "int>=0",
     "evaluate.localization.runs": "int>=1", "evaluate.localization.duration": ">0",
     "evaluate.localization.warmup": ">=0",
+    "evaluate.localization.lambdas": "list of >=0",  # an empty list evaluated nothing and wrote an empty figure
     "evaluate.channels.first_passage_runs": "int>=1", "evaluate.channels.first_passage_max": ">0",
     "evaluate.channels.transport_runs": "int>=1", "evaluate.channels.transport_duration": ">0",
     "evaluate.channels.transport_goal_distance": ">0", "evaluate.channels.record_every": "int>=1",

@@ -196,6 +196,7 @@ def test_integer_fields_accept_a_whole_float_from_the_command_line():
     ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"), ("seed=-3", "seed"),
     ("progress=nope", "progress"),
     ("evaluate.localization.lambdas=[0.1,-1]", "evaluate.localization.lambdas[1]"),
+    ("evaluate.localization.lambdas=[]", "evaluate.localization.lambdas"),  # ran nothing, wrote an empty figure
     ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
 ])
 def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_path):

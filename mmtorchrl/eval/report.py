@@ -9,7 +9,7 @@ from dataclasses import asdict, replace
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ..config_rules import EVALUATE_RULES, check_config, check_value
+from ..config_rules import EVALUATE_RULES, check_config
 from .baselines import BaselineParams
 from .protocols import Settings, experiment_names, resolve_policies, run_experiment
 
@@ -45,8 +45,6 @@ def _given(node) -> dict:
 def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
     check_config(cfg, EVALUATE_RULES)
-    for i, lam in enumerate(OmegaConf.select(cfg, "evaluate.localization.lambdas", default=None) or []):
-        check_value(f"evaluate.localization.lambdas[{i}]", lam, ">=0")
     names = experiment_names(OmegaConf.to_container(cfg.experiment) if OmegaConf.is_config(cfg.experiment)
                              else cfg.experiment)
     policies = OmegaConf.to_container(cfg.policies) if OmegaConf.is_config(cfg.policies) else cfg.policies
