@@ -8,8 +8,11 @@ defaults:
   - override /world: cross_channel
   - override /task: navigation
 collector:
-  total_frames: 600000  # 300k (the other channel recipes') gave cross transport 0.700 v_max; 600k gave 0.737
-                        # and, with env.seed=1, 0.732 (docs/TRAINING.md)
+  total_frames: 400000  # with the demonstrations below; without them 300k gave cross transport 0.700 v_max and
+                        # 600k 0.737 (docs/TRAINING.md)
+  demo_frames: 100000   # first 100k frames by the geodesic planner (+ OU noise 0.1), then BC, since 2026-12-16:
+  demo_noise: 0.1       # cross transport 0.745 vs 0.736 v_max (600k frames without), first passage 7.64 vs 7.62 tau
 agent:
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
                         # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
+  bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style), as cross_rotor_R5
