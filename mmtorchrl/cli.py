@@ -61,10 +61,8 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
         for ovr in overrides:
             key, is_group = ovr.key_or_group, loader.repository.group_exists(ovr.key_or_group)
             if ovr.is_sweep_override():
-                if not ovr.is_choice_sweep() and ovr.value_type.name != "RANGE_SWEEP":
-                    continue  # interval sweeps (optuna): nothing to pick
-                if ovr.value_type.name == "GLOB_CHOICE_SWEEP":
-                    continue
+                if ovr.value_type.name not in ("CHOICE_SWEEP", "SIMPLE_CHOICE_SWEEP", "RANGE_SWEEP"):
+                    continue  # glob and interval (optuna) sweeps: no list of values to pick from
                 picked = list(ovr.sweep_string_iterator())
             else:
                 picked = [ovr.get_value_element_as_str()] if not ovr.is_delete() else []

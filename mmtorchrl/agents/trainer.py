@@ -165,11 +165,10 @@ class Trainer:
         if missing:
             raise ConfigError(f"resume: {ck['path']!r} is a policy file (shipped or exported), not a training "
                               f"checkpoint: it lacks {', '.join(missing)}; resume from a run's checkpoints/last.pt")
-        hint = _resume_command(ck, path)
         for k in ("motor", "world", "task", "W"):
             if ck["meta"].get(k) != self.env.meta.get(k):
                 raise ConfigError(f"resume: checkpoint trained {k}={ck['meta'].get(k)!r}, config has "
-                                  f"{k}={self.env.meta.get(k)!r}{hint}")
+                                  f"{k}={self.env.meta.get(k)!r}{_resume_command(ck, path)}")
         # the networks and the loss must be the ones the state was saved from (else a shape error deep in tensordict)
         theirs, ours = ck.get("net") or {}, self.net.to_dict()
         ck_loss = ((ck.get("config") or {}).get("agent") or {}).get("loss")
@@ -179,7 +178,7 @@ class Trainer:
         for key, was, now in pairs:
             if was is not None and was != now:
                 raise ConfigError(f"resume: checkpoint trained {key}={was!r}, config has {key}={now!r}"
-                                  f"{hint or '; resume with the run settings or start a new run'}")
+                                  f"{_resume_command(ck, path) or '; resume with the run settings or start a new run'}")
         self.loss.load_state_dict(ck["loss"])
         self.opt_actor.load_state_dict(ck["opt_actor"])
         self.opt_critic.load_state_dict(ck["opt_critic"])
@@ -402,7 +401,7 @@ class Trainer:
         try:
             learning_curve(self.run_dir)
             save_figure(policy_map_figure(self.actor, self.net, self.device, title=f"{self.frames} frames"),
-                  self.run_dir / "policy_map.png")
+                        self.run_dir / "policy_map.png")
         except Exception as e:  # noqa: BLE001
             print(f"warning: run figures not drawn ({type(e).__name__}: {e})", file=sys.stderr)
 
