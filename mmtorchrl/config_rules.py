@@ -31,7 +31,7 @@ KINDS = {
 
 TRAIN_RULES = {
     "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
-    "agent.channels_last": "bool", "agent.bf16": "bool", "replay.prioritized": "bool",
+    "agent.channels_last": "bool", "agent.bf16": "bool", "agent.mirror": "bool", "replay.prioritized": "bool",
     "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
     "train.checkpoint.save_replay": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",

@@ -2,6 +2,8 @@
 
     python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control
     python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control --force   # replace it
+    python -m mmtorchrl.ship <run>/checkpoints/best.pt free_rotor_R1 --actor target --mirror
+        # the Polyak-averaged target actor, made mirror-symmetric (see export_policy)
 
 The name should be the experiment's (conf/experiment/<name>.yaml) so that the docs' train.py
 command reproduces it; afterwards mmtorchrl.list_pretrained() lists it and
@@ -12,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .agents.checkpoint import PRETRAINED_DIR, export_policy
+from .agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy
 from .physics.motors import ConfigError
 
 
@@ -21,6 +23,10 @@ def main(argv=None) -> int:
     ap.add_argument("checkpoint", help="checkpoint file or run dir")
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
     ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")
+    ap.add_argument("--actor", choices=ACTORS, default="online",
+                    help="online: the actor the run evaluated; target: the loss's Polyak-averaged target actor")
+    ap.add_argument("--mirror", action="store_true",
+                    help="make the policy mirror-symmetric: each action the mean over the observation and its mirror image")
     a = ap.parse_args(argv)
     if not a.name.replace("_", "").isalnum():
         print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
@@ -30,7 +36,7 @@ def main(argv=None) -> int:
         print(f"ship: {dest} already exists (a shipped policy); pass --force to replace it", file=sys.stderr)
         return 2
     try:
-        dest = export_policy(a.checkpoint, dest, extra={"name": a.name})
+        dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=a.actor, mirror=a.mirror)
     except ConfigError as e:
         print(e, file=sys.stderr)
         return 2

@@ -10,6 +10,7 @@ from mmtorchrl import ConfigError
 from mmtorchrl.agents import Actor, Critic, DistanceCurriculum, NetConfig, load_policy, save_checkpoint
 from mmtorchrl.agents.factories import make_actor_critic
 from mmtorchrl.envs import MotorEnv
+from tensordict import TensorDict
 
 
 def _obs(n, W=30, seed=0):
@@ -33,6 +34,34 @@ def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
     assert bool((a >= torch.tensor(lo)).all()) and bool((a <= 1).all())
     q = Critic(net)(*args, a)
     assert q.shape == (16, 1)
+
+
+@pytest.mark.parametrize("motor", ["full_control", "rotor", "translator"])
+@pytest.mark.parametrize("encoder", ["cnn", "cnn_small", "mlp", "mlp_sensor"])
+def test_mirror_actor_is_equivariant_and_critic_invariant(motor, encoder):
+    """agent.mirror: the mirrored observation (lateral target negated, sensor columns reversed) gets the
+    mirrored action (w' negated) and the same Q; without it a random network is not symmetric."""
+    from mmtorchrl.agents.networks import mirror_action, mirror_observation
+
+    target, sensor, time = _obs(16)
+    m_target, m_sensor = mirror_observation(target, sensor)
+    assert torch.equal(m_target[:, 0], target[:, 0]) and torch.equal(m_target[:, 1], -target[:, 1])
+    assert torch.equal(m_sensor[..., 0], sensor[..., -1])
+    obs = (target, sensor, time) if encoder != "mlp" else (target, time)
+    m_obs = (m_target, m_sensor, time) if encoder != "mlp" else (m_target, time)
+    lo = {"full_control": [-1, 0], "rotor": [-1], "translator": [0]}[motor]
+    for mirror in (True, False):
+        torch.manual_seed(0)
+        net = NetConfig(motor, encoder=encoder, use_time=True, mirror=mirror)
+        actor, critic = Actor(net).eval(), Critic(net).eval()
+        with torch.no_grad():
+            a, m_a = actor(*obs), actor(*m_obs)
+            q, m_q = critic(*obs, a), critic(*m_obs, mirror_action(motor, a))
+        equivariant = torch.allclose(mirror_action(motor, m_a), a, atol=1e-6)
+        invariant = torch.allclose(q, m_q, atol=1e-5)
+        assert a.shape == (16, net.action_dim) and q.shape == (16, 1)
+        assert bool((a >= torch.tensor(lo)).all()) and bool((a <= 1).all())
+        assert equivariant == mirror and invariant == mirror, (mirror, equivariant, invariant)
 
 
 def test_batchnorm_does_not_couple_motors():
@@ -164,6 +193,44 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
     assert ship.main([str(other), "my_policy", "--force"]) == 0
     assert (tmp_path / "pretrained" / "my_policy.pt").read_bytes() != before
     assert ship.main([str(tmp_path / "missing.pt"), "other"]) == 2
+
+
+def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
+    """ship --actor target exports the loss's target actor; --mirror the same weights, symmetrised."""
+    from mmtorchrl import ship
+    from mmtorchrl.agents import checkpoint as ckmod
+    from mmtorchrl.agents.networks import mirror_action, mirror_observation
+
+    src = tmp_path / "run" / "checkpoints" / "best.pt"
+    online = _write_policy(src, motor="rotor", encoder="mlp")
+    target = Actor(NetConfig("rotor", encoder="mlp"))  # other random weights
+    ck = torch.load(src, weights_only=False)
+    ck["loss"] = {f"target_actor_network_params.module.{k}": v for k, v in target.state_dict().items()}
+    ck["loss"].update({f"actor_network_params.module.{k}": v for k, v in online.state_dict().items()})
+    torch.save(ck, src)
+    env = MotorEnv("rotor", num_envs=64)
+    td = env.reset(TensorDict(pose=torch.zeros(64, 3), desired_goal=torch.randn(64, 2) * 20, batch_size=[64]))
+    with torch.no_grad():
+        ref_online, ref_target = online.eval()(td["target"]), target.eval()(td["target"])
+        m_target, _ = mirror_observation(td["target"], None)
+        ref_mirror = 0.5 * (ref_target + mirror_action("rotor", target(m_target)))
+    monkeypatch.setattr(ship, "PRETRAINED_DIR", tmp_path / "pretrained")
+    monkeypatch.setattr(ckmod, "PRETRAINED_DIR", tmp_path / "pretrained")
+    exported = {}
+    for name, args in [("on", []), ("tg", ["--actor", "target"]), ("tgm", ["--actor", "target", "--mirror"])]:
+        assert ship.main([str(src), name, *args]) == 0
+        exported[name] = tmp_path / "pretrained" / f"{name}.pt"
+    actions = {k: load_policy(p)(td.clone())["action"] for k, p in exported.items()}
+    torch.testing.assert_close(actions["on"], ref_online)
+    torch.testing.assert_close(actions["tg"], ref_target)
+    torch.testing.assert_close(actions["tgm"], ref_mirror)
+    assert not torch.allclose(actions["tg"], actions["tgm"])
+    assert ckmod.load_checkpoint(exported["tgm"])["export"] == {"actor": "target", "mirror": True}
+    assert ckmod.load_checkpoint(exported["on"])["export"] == {"actor": "online", "mirror": False}
+    with pytest.raises(ConfigError, match="no target actor"):  # a policy file has no loss state
+        ckmod.export_policy(exported["on"], tmp_path / "x.pt", actor="target")
+    with pytest.raises(ConfigError, match="allowed: online, target"):
+        ckmod.export_policy(src, tmp_path / "x.pt", actor="ema")
 
 
 def test_best_checkpoint_rule_success_then_arrival_time():

@@ -8,6 +8,8 @@ mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
 merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
+mirror: false          # mirror-symmetric actor (equivariant: w' -> -w' for the mirrored observation) and critic
+                       # (invariant), each the mean of its outputs on the observation and its mirror image
 bf16: false            # losses under bfloat16 autocast (cnn batch 256: ~2x the updates/s on this CPU, see benchmarks/train_throughput.py)
 gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)

@@ -125,14 +125,34 @@ def load_policy(path_or_name, device="cpu", env=None) -> Policy:
     return policy
 
 
-def export_policy(src, dest, extra: dict | None = None) -> Path:
+ACTORS = ("online", "target")
+_TARGET_ACTOR = "target_actor_network_params.module."
+
+
+def export_policy(src, dest, extra: dict | None = None, actor: str = "online", mirror: bool = False) -> Path:
     """Write the policy part of checkpoint `src` (actor weights, network config, meta, the resolved
     training config, frame/update counters, best evaluation) to `dest`: a small file that
     load_policy() reads like a checkpoint (this is how mmtorchrl/pretrained/*.pt are made).
-    `extra` adds fields (e.g. the experiment name)."""
+    `extra` adds fields (e.g. the experiment name).
+
+    actor="target" exports the loss's target actor (the Polyak average of the online actor's recent
+    weights, `agent.tau`) instead of the online one; only a training checkpoint holds it.
+    mirror=True exports the network as mirror-symmetric (`agent.mirror`): the same weights, each action
+    the mean of the actor's on the observation and (mirrored back) on its mirror image."""
+    if actor not in ACTORS:
+        raise ConfigError(f"export: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
     ck = load_checkpoint(src)
     keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival")
     payload = {k: ck[k] for k in keep if k in ck}
+    if actor == "target":
+        weights = {k[len(_TARGET_ACTOR):]: v for k, v in (ck.get("loss") or {}).items() if k.startswith(_TARGET_ACTOR)}
+        if not weights:
+            raise ConfigError(f"export: {ck['path']!r} holds no target actor (a policy file, not a training "
+                              "checkpoint); export the online actor or use the run's checkpoints/best.pt")
+        payload["actor"] = weights
+    if mirror:
+        payload["net"] = {**payload["net"], "mirror": True}
+    payload["export"] = {"actor": actor, "mirror": bool(payload["net"].get("mirror", False))}
     payload["source"] = str(Path(ck["path"]).resolve())
     payload.update(extra or {})
     dest = Path(dest)

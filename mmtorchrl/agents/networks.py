@@ -99,6 +99,7 @@ class NetConfig:
     merge_units: int = 64  # paper: merged features -> FC 64
     mlp_hidden: list = field(default_factory=lambda: [256, 256])  # mlp encoder hidden layers
     channels_last: bool = True  # conv encoder memory layout (about 2x faster on CPU)
+    mirror: bool = False  # mirror-symmetric actor and critic (see `mirror_observation`)
 
     def __post_init__(self):
         if self.motor not in ACTION_DIMS:
@@ -122,6 +123,29 @@ class NetConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def mirror_observation(target, sensor):
+    """The observation of the motor's mirror image (reflected about its own axis): the target's
+    lateral component negated, the sensor's columns (left/right of the axis) reversed. In free space
+    the dynamics commute with this reflection, so the optimal policy is equivariant: a mirrored
+    observation calls for the mirrored action (w' -> -w', v' unchanged)."""
+    return target * target.new_tensor([1.0, -1.0]), None if sensor is None else sensor.flip(-1)
+
+
+def mirror_action(motor: str, action):
+    """The mirrored action: w' negated (full-control, rotor); a translator's v' is unchanged."""
+    if motor == "full_control":
+        return action * action.new_tensor([-1.0, 1.0])
+    return -action if motor == "rotor" else action
+
+
+def _with_mirror(cfg: "NetConfig", target, sensor, time, action=None):
+    """Inputs stacked with their mirror image on a new leading dim: one forward pass gives both."""
+    mt, ms = mirror_observation(target, sensor)
+    pair = lambda a, b: None if a is None else torch.stack([a, b])  # noqa: E731
+    mirrored_action = None if action is None else mirror_action(cfg.motor, action)
+    return pair(target, mt), pair(sensor, ms), pair(time, time), pair(action, mirrored_action)
 
 
 class _Body(nn.Module):
@@ -171,9 +195,19 @@ class Actor(nn.Module):
         self.body = _Body(cfg, 0, cfg.action_dim)
 
     def pre_activation(self, target, *rest):
-        """Outputs before tanh / sigmoid (penalised in training so they do not saturate)."""
+        """Outputs before tanh / sigmoid (penalised in training so they do not saturate); with
+        `mirror`, those of the observation and of its mirror image, stacked on a new leading dim."""
         sensor, time = _split_rest(self.cfg, rest)
+        if self.cfg.mirror:
+            target, sensor, time, _ = _with_mirror(self.cfg, target, sensor, time)
         return self.body.features(target, sensor, time)
+
+    def _squash(self, out):
+        if self.cfg.motor == "full_control":
+            return torch.cat([torch.tanh(out[..., :1]), torch.sigmoid(out[..., 1:])], -1)
+        if self.cfg.motor == "rotor":
+            return torch.tanh(out)
+        return torch.sigmoid(out)
 
     @contextlib.contextmanager
     def recording_pre_activation(self):
@@ -191,15 +225,14 @@ class Actor(nn.Module):
         recorded = self.__dict__.get("_recorded")
         if recorded is not None and out.requires_grad:
             recorded.append(out)
-        if self.cfg.motor == "full_control":
-            return torch.cat([torch.tanh(out[..., :1]), torch.sigmoid(out[..., 1:])], -1)
-        if self.cfg.motor == "rotor":
-            return torch.tanh(out)
-        return torch.sigmoid(out)
+        if self.cfg.mirror:  # equivariant by construction: mirror(actor(mirror(s))) == actor(s)
+            return 0.5 * (self._squash(out[0]) + mirror_action(self.cfg.motor, self._squash(out[1])))
+        return self._squash(out)
 
 
 class Critic(nn.Module):
-    """Q(s, a): the target input is concatenated with the action (paper 5.1.3)."""
+    """Q(s, a): the target input is concatenated with the action (paper 5.1.3); with `mirror`, the
+    mean of Q over (s, a) and its mirror image, so Q is invariant under the reflection."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
@@ -209,6 +242,8 @@ class Critic(nn.Module):
     def forward(self, target, *rest):
         *obs, action = rest
         sensor, time = _split_rest(self.cfg, obs)
+        if self.cfg.mirror:
+            return self.body.features(*_with_mirror(self.cfg, target, sensor, time, action)).mean(0)
         return self.body.features(target, sensor, time, action)
 
 

@@ -172,7 +172,7 @@ class Trainer:
         # the networks and the loss must be the ones the state was saved from (else a shape error deep in tensordict)
         theirs, ours = ck.get("net") or {}, self.net.to_dict()
         ck_loss = ((ck.get("config") or {}).get("agent") or {}).get("loss")
-        pairs = [(f"agent.{k}" if k in ("encoder", "target_units", "merge_units", "mlp_hidden") else k, theirs[k], ours[k])
+        pairs = [(f"agent.{k}" if k in ("encoder", "target_units", "merge_units", "mlp_hidden", "mirror") else k, theirs[k], ours[k])
                  for k in ours if k in theirs and k != "channels_last"]  # channels_last: memory layout only
         pairs.append(("agent.loss", ck_loss, self.cfg.agent.get("loss")))
         for key, was, now in pairs:
