@@ -50,6 +50,7 @@ TRAIN_RULES = {
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
     "train.eval.max_distance": ">0|null", "train.checkpoint.every_frames": "int>=0",
+    "ship.actor": ("online", "target"), "ship.mirror": "bool",
 }
 
 EVALUATE_RULES = {

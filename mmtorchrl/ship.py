@@ -2,8 +2,11 @@
 
     python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control
     python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control --force   # replace it
-    python -m mmtorchrl.ship <run>/checkpoints/best.pt free_rotor_R1 --actor target --mirror
+    python -m mmtorchrl.ship <run>/checkpoints/best.pt free_full_control --actor target --mirror
         # the Polyak-averaged target actor, made mirror-symmetric (see export_policy)
+
+Without --actor / --mirror the run's own config decides (its `ship` node: conf/config.yaml, set
+by the recipes in conf/experiment/), so the docs' train.py + ship commands rebuild a shipped file.
 
 The name should be the experiment's (conf/experiment/<name>.yaml) so that the docs' train.py
 command reproduces it; afterwards mmtorchrl.list_pretrained() lists it and
@@ -14,7 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy
+from .agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy, load_checkpoint
 from .physics.motors import ConfigError
 
 
@@ -23,10 +26,12 @@ def main(argv=None) -> int:
     ap.add_argument("checkpoint", help="checkpoint file or run dir")
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
     ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")
-    ap.add_argument("--actor", choices=ACTORS, default="online",
-                    help="online: the actor the run evaluated; target: the loss's Polyak-averaged target actor")
-    ap.add_argument("--mirror", action="store_true",
-                    help="make the policy mirror-symmetric: each action the mean over the observation and its mirror image")
+    ap.add_argument("--actor", choices=ACTORS, default=None,
+                    help="online: the actor the run evaluated; target: the loss's Polyak-averaged target actor "
+                         "(default: the run config's ship.actor, else online)")
+    ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
+                    help="make the policy mirror-symmetric: each action the mean over the observation and its "
+                         "mirror image (default: the run config's ship.mirror, else no)")
     a = ap.parse_args(argv)
     if not a.name.replace("_", "").isalnum():
         print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
@@ -36,11 +41,14 @@ def main(argv=None) -> int:
         print(f"ship: {dest} already exists (a shipped policy); pass --force to replace it", file=sys.stderr)
         return 2
     try:
-        dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=a.actor, mirror=a.mirror)
+        ship_cfg = (load_checkpoint(a.checkpoint).get("config") or {}).get("ship") or {}
+        actor = a.actor or ship_cfg.get("actor", "online")
+        mirror = bool(ship_cfg.get("mirror", False)) if a.mirror is None else a.mirror
+        dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=actor, mirror=mirror)
     except ConfigError as e:
         print(e, file=sys.stderr)
         return 2
-    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB)")
+    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB; {actor} actor{', mirror-symmetric' if mirror else ''})")
     return 0
 
 

@@ -227,6 +227,11 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     assert not torch.allclose(actions["tg"], actions["tgm"])
     assert ckmod.load_checkpoint(exported["tgm"])["export"] == {"actor": "target", "mirror": True}
     assert ckmod.load_checkpoint(exported["on"])["export"] == {"actor": "online", "mirror": False}
+    ck["config"] = {"ship": {"actor": "target", "mirror": True}}  # the recipe's ship node decides by default
+    torch.save(ck, src)
+    assert ship.main([str(src), "from_cfg"]) == 0 and ship.main([str(src), "no_mirror", "--no-mirror"]) == 0
+    assert ckmod.load_checkpoint(tmp_path / "pretrained" / "from_cfg.pt")["export"] == {"actor": "target", "mirror": True}
+    assert ckmod.load_checkpoint(tmp_path / "pretrained" / "no_mirror.pt")["export"] == {"actor": "target", "mirror": False}
     with pytest.raises(ConfigError, match="no target actor"):  # a policy file has no loss state
         ckmod.export_policy(exported["on"], tmp_path / "x.pt", actor="target")
     with pytest.raises(ConfigError, match="allowed: online, target"):
