@@ -5,6 +5,7 @@
     python -m mmtorchrl.ship <run>/checkpoints/best.pt free_full_control --actor target --mirror
         # the Polyak-averaged target actor, made mirror-symmetric (see export_policy)
 
+`--out PATH` writes the file there instead (a variant to evaluate before shipping it).
 Without --actor / --mirror the run's own config decides (its `ship` node: conf/config.yaml, set
 by the recipes in conf/experiment/), so the docs' train.py + ship commands rebuild a shipped file.
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from .agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy, load_checkpoint
 from .physics.motors import ConfigError
@@ -32,13 +34,15 @@ def main(argv=None) -> int:
     ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
                     help="make the policy mirror-symmetric: each action the mean over the observation and its "
                          "mirror image (default: the run config's ship.mirror, else no)")
+    ap.add_argument("--out", default=None, help="write to this path instead of mmtorchrl/pretrained/<name>.pt")
     a = ap.parse_args(argv)
     if not a.name.replace("_", "").isalnum():
         print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
         return 2
-    dest = PRETRAINED_DIR / f"{a.name}.pt"
+    dest = Path(a.out) if a.out else PRETRAINED_DIR / f"{a.name}.pt"
     if dest.exists() and not a.force:
-        print(f"ship: {dest} already exists (a shipped policy); pass --force to replace it", file=sys.stderr)
+        what = "" if a.out else " (a shipped policy)"
+        print(f"ship: {dest} already exists{what}; pass --force to replace it", file=sys.stderr)
         return 2
     try:
         ship_cfg = (load_checkpoint(a.checkpoint).get("config") or {}).get("ship") or {}

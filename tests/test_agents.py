@@ -227,6 +227,10 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     assert not torch.allclose(actions["tg"], actions["tgm"])
     assert ckmod.load_checkpoint(exported["tgm"])["export"] == {"actor": "target", "mirror": True}
     assert ckmod.load_checkpoint(exported["on"])["export"] == {"actor": "online", "mirror": False}
+    out = tmp_path / "variants" / "v.pt"
+    assert ship.main([str(src), "v", "--actor", "target", "--out", str(out)]) == 0 and out.is_file()
+    assert ship.main([str(src), "v", "--out", str(out)]) == 2  # never replaces a file silently either
+    assert "v" not in ckmod.list_pretrained()
     ck["config"] = {"ship": {"actor": "target", "mirror": True}}  # the recipe's ship node decides by default
     torch.save(ck, src)
     assert ship.main([str(src), "from_cfg"]) == 0 and ship.main([str(src), "no_mirror", "--no-mirror"]) == 0
