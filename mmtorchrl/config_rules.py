@@ -56,6 +56,7 @@ TRAIN_RULES = {
 EVALUATE_RULES = {
     "seed": "int>=0", "progress": "bool", "tensorboard": "bool", "evaluate.local.animation": "bool",
     "evaluate.policy_maps.extent": ">0", "evaluate.policy_maps.points": "int>=2",
+    "evaluate.steering.distance": ">0", "evaluate.steering.points": "int>=2",
     "evaluate.local.duration": ">0", "evaluate.local.animation_frames": "int>=1",
     "evaluate.local.ahead_distance": ">0", "evaluate.local.runs": "int>=1",
     "evaluate.local.distance_duration": ">0", "evaluate.local.steady_from": ">=0",

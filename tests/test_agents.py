@@ -41,7 +41,7 @@ def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
 def test_mirror_actor_is_equivariant_and_critic_invariant(motor, encoder):
     """agent.mirror: the mirrored observation (lateral target negated, sensor columns reversed) gets the
     mirrored action (w' negated) and the same Q; without it a random network is not symmetric."""
-    from mmtorchrl.agents.networks import mirror_action, mirror_observation
+    from mmtorchrl.agents.networks import mirror_action, mirror_observation  # noqa: F401 (re-exported)
 
     target, sensor, time = _obs(16)
     m_target, m_sensor = mirror_observation(target, sensor)
@@ -199,7 +199,7 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     """ship --actor target exports the loss's target actor; --mirror the same weights, symmetrised."""
     from mmtorchrl import ship
     from mmtorchrl.agents import checkpoint as ckmod
-    from mmtorchrl.agents.networks import mirror_action, mirror_observation
+    from mmtorchrl.agents.networks import mirror_action, mirror_observation  # noqa: F401 (re-exported)
 
     src = tmp_path / "run" / "checkpoints" / "best.pt"
     online = _write_policy(src, motor="rotor", encoder="mlp")

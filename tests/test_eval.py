@@ -127,6 +127,33 @@ def test_learned_policy_goes_through_the_same_protocols(tmp_path):
     assert labels == {"rotor R=3 (rotor)", "rotor R=3 (baseline)"}
 
 
+def test_steering_law_and_its_asymmetry(tmp_path):
+    """experiment=steering: a random actor is not mirror-symmetric, the same weights exported with
+    --mirror are (asymmetry 0), and so is the steer baseline, whose law is w' = clip(phi / (w_max t_c))."""
+    from mmtorchrl.agents.checkpoint import export_policy, save_checkpoint
+    from mmtorchrl.agents.networks import Actor, NetConfig
+
+    net = NetConfig(motor="full_control", encoder="mlp", mlp_hidden=[16])
+    torch.manual_seed(1)
+    meta = dict(motor="full_control", R=1.0, world="free_space", task="navigation", W=30, lam=None)
+    raw = tmp_path / "raw.pt"
+    save_checkpoint(raw, dict(net=net.to_dict(), actor=Actor(net).state_dict(), meta=meta))
+    sym = export_policy(raw, tmp_path / "sym.pt", mirror=True)
+    cfg = _cfg("experiment=steering", f"policies=[{raw},{sym},baseline@full_control]", "tensorboard=false",
+               "evaluate.steering.points=31")
+    w = evaluate(cfg, str(tmp_path / "out"))
+    asym = json.loads(Path(w["steering"]).read_text())["figures"]["steering_asymmetry"]
+    assert asym["full-control (raw)"]["mean"] > 1e-3
+    assert asym["full-control (sym)"]["mean"] < 1e-6 and asym["full-control (baseline)"]["mean"] < 1e-6
+    rows = [r.split(",") for r in (tmp_path / "out" / "steering" / "steering.csv").read_text().splitlines()[1:]]
+    base = [(float(r[1]), float(r[2])) for r in rows if r[0] == "full-control (baseline)"]
+    assert len(base) == 31
+    for phi, w_ in base:  # the steer law, turn = w_max t_c = 2 rad for R = 1 (the ends +-pi: either sign)
+        if abs(phi) < 3.0:
+            assert w_ == pytest.approx(max(-1.0, min(1.0, phi / 2.0)), abs=1e-4), phi
+    _png_ok(tmp_path / "out" / "steering" / "steering_law.png")
+
+
 def test_bad_inputs_are_one_line_config_errors(tmp_path):
     for bad in (["experiment=fig9"], ["policies=[no/such/file.pt]"], ["policies=[baseline@boat]"],
                 ["experiment=channels", "policies=[baseline@translator]", "evaluate.channels.worlds=[maze]"]):

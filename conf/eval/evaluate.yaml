@@ -7,7 +7,7 @@ defaults:
   - evaluate: paper     # protocol sizes: paper (Methods 5.2 defaults) | tiny (tests, smoke runs)
   - _self_
 
-experiment: all         # all | policy_maps | local | free_space | localization | channels | timed_arrival
+experiment: all         # all | policy_maps | steering | local | free_space | localization | channels | timed_arrival
                         # (or a list of them)
 # Controllers compared in every figure: checkpoint paths / run dirs, shipped pretrained names
 # (mmtorchrl.list_pretrained()), or classical baselines baseline[:kind][@motor[_R<r>]] with kind

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/cross_full_control.pt: full_control, cross channel (finite), navigation
 #   python train.py experiment=cross_full_control
-#   python -m mmtorchrl.ship outputs/experiment/cross_full_control/<time>/checkpoints/best.pt cross_full_control --force
+#   python -m mmtorchrl.ship outputs/experiment/cross_full_control/<time>/checkpoints/best.pt cross_full_control --force   (exports as ship: below)
 defaults:
   - _channel
   - override /motor: full_control
@@ -17,3 +17,7 @@ agent:
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
                         # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
   bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style), as cross_rotor_R5
+ship:
+  actor: target         # the Polyak-averaged target actor: cross transport 0.761 vs 0.742 (online) on a validation run,
+                        # first passage 7.56 vs 7.65 tau; mirror-symmetric 0.756 (docs/RESULTS.md#what-it-took)
+  mirror: false

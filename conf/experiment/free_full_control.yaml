@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_full_control.pt: full_control, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_full_control
-#   python -m mmtorchrl.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control --force
+#   python -m mmtorchrl.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: full_control
@@ -11,3 +11,6 @@ agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000
+ship:
+  actor: target         # the Polyak-averaged target actor: transport 0.912 vs 0.909 (online) on a validation run (docs/RESULTS.md)
+  mirror: true          # mirror-symmetric: transport 0.921 with the target actor; first arrival and sigma unchanged

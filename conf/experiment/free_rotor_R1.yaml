@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_rotor_R1.pt: rotor R=1, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_rotor_R1
-#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R1/<time>/checkpoints/best.pt free_rotor_R1 --force
+#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R1/<time>/checkpoints/best.pt free_rotor_R1 --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: rotor
@@ -14,3 +14,6 @@ agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
 collector:
   total_frames: 600000
+ship:
+  actor: target         # the Polyak-averaged target actor: transport 0.916 vs 0.911 (online) on a validation run (docs/RESULTS.md)
+  mirror: false         # a symmetrised rotor loses its circling direction at the target: sigma 1.65a vs 1.54a

@@ -21,7 +21,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..physics.motors import ACTION_DIMS, ConfigError
+from ..physics.motors import ACTION_DIMS, ConfigError, mirror_action
 
 ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
 SENSOR_ENCODERS = ("cnn", "cnn_small", "mlp_sensor")  # encoders that read the sensor image
@@ -131,13 +131,6 @@ def mirror_observation(target, sensor):
     the dynamics commute with this reflection, so the optimal policy is equivariant: a mirrored
     observation calls for the mirrored action (w' -> -w', v' unchanged)."""
     return target * target.new_tensor([1.0, -1.0]), None if sensor is None else sensor.flip(-1)
-
-
-def mirror_action(motor: str, action):
-    """The mirrored action: w' negated (full-control, rotor); a translator's v' is unchanged."""
-    if motor == "full_control":
-        return action * action.new_tensor([-1.0, 1.0])
-    return -action if motor == "rotor" else action
 
 
 def _with_mirror(cfg: "NetConfig", target, sensor, time, action=None):

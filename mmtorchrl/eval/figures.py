@@ -71,6 +71,26 @@ def policy_maps(maps, xs, path, writer=None):
     return save(fig, path, writer, "fig2_policy_maps")
 
 
+def steering_laws(laws, phis, distance, path, writer=None):
+    """Steering law: each action against the heading error of a target `distance` away, one line per policy."""
+    plt = _plt()
+    names = [n for n in ("w'", "v'") if any(n in ns for _, ns, _ in laws)]
+    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.4), squeeze=False)
+    x = _np(phis)
+    for c, name in enumerate(names):
+        ax = axes[0, c]
+        for k, (label, ns, act) in enumerate(laws):  # one colour per policy in every panel
+            if name in ns:
+                ax.plot(x, _np(act[:, ns.index(name)]), lw=1.3, color=f"C{k % 10}", label=label)
+        ax.legend(fontsize=6)
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.set_xlabel(f"heading error φ of a target {distance:g}a away / rad")
+        ax.set_ylabel(name)
+        ax.set_xlim(x[0], x[-1])
+    fig.tight_layout()
+    return save(fig, path, writer, "steering_law")
+
+
 def local_trajectories(panels, path, writer=None):
     """Fig. 3a-e: per policy, noise-free trajectories (top) and with Brownian motion (bottom)."""
     plt = _plt()

@@ -19,12 +19,12 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs import MotorEnv
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, mirror_action
 from . import figures
 from .baselines import make_baseline, parse_baseline
 from .stats import proportion, summary
 
-EXPERIMENTS = ("policy_maps", "local", "free_space", "localization", "channels", "timed_arrival")
+EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
 DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
@@ -240,6 +240,33 @@ def policy_maps(entries, cfg, st: Settings, out: str, writer=None) -> dict:
 
 
 @torch.no_grad()
+def steering(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Steering law: the action of a motor at (0, 0), theta = 0, for a target at `distance` (default the
+    30a projection radius: what every farther target looks like, the transport regime) at heading
+    errors phi over [-pi, pi]. The free-space physics is mirror-symmetric, so an ideal law is too
+    (w'(-phi) = -w'(phi), v'(-phi) = v'(phi)); `steering_asymmetry` is |a(phi) - mirror(a(-phi))| / 2
+    per phi (0 for a symmetric policy such as the baselines or a policy shipped with `--mirror`)."""
+    pts, dist = int(cfg.points), float(cfg.distance)
+    phis = torch.linspace(-torch.pi, torch.pi, pts)  # symmetric about 0: flip(0) maps phi to -phi
+    goals = dist * torch.stack([torch.cos(phis), torch.sin(phis)], -1)
+    res, laws, rows = {}, [], []
+    for e in entries:
+        env = make_env_for(e, st, pts, task=e.meta.get("task") or "navigation")
+        td = start_state(env, torch.zeros(3), goals.to(env.device))
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            act = e.make(env)(td).get("action").cpu()
+        motor = e.meta["motor"]
+        names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[motor]
+        laws.append((e.label, names, act))
+        asym = (act - mirror_action(motor, act.flip(0))).abs().amax(-1) / 2
+        res.setdefault("steering_asymmetry", {})[e.label] = summary(asym, unit="normalised")
+        rows += [[e.label, _f(p)] + [_f(a) for a in act[i]] for i, p in enumerate(phis)]
+    write_csv(os.path.join(out, "steering.csv"), ["policy", "phi", "action_0", "action_1"], rows)
+    figures.steering_laws(laws, phis, dist, os.path.join(out, "steering_law.png"), writer)
+    return res
+
+
+@torch.no_grad()
 def local(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     """Fig. 3: trajectories to nearby targets with and without Brownian motion (a-e), and
     motor-target distance vs time for a target 10a ahead (f: no noise, g: noise)."""
@@ -446,7 +473,7 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     return res
 
 
-PROTOCOLS = dict(policy_maps=policy_maps, local=local, free_space=free_space, localization=localization,
+PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_space=free_space, localization=localization,
                  channels=channels, timed_arrival=timed_arrival)
 
 

@@ -13,6 +13,7 @@ from .motors import (
     diffusivity_from_lambda,
     lambda_from_diffusivity,
     make_motor_params,
+    mirror_action,
 )
 from .obstacles import channel_step, is_valid_position, obstacle_force, obstacle_substeps_torch
 from .sensor import local_target, sensor_crop

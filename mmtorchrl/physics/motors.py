@@ -114,6 +114,14 @@ def make_motor_params(
     )
 
 
+def mirror_action(motor: str, action):
+    """The action of the motor's mirror image (reflected about its own axis): w' negated
+    (full-control, rotor); a translator's v' is unchanged."""
+    if motor == "full_control":
+        return action * action.new_tensor([-1.0, 1.0])
+    return -action if motor == "rotor" else action
+
+
 def action_to_controls(motor: str, action: torch.Tensor, v_max: float, w_max: float):
     """Normalised action (N, action_dim) -> angular speed w (N,) and propulsion speed v (N,).
 

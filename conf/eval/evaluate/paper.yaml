@@ -2,6 +2,9 @@
 policy_maps:            # Fig. 2: motor at (0,0), theta=0; actions over a grid of targets
   extent: 20.0          # targets in [-extent, extent]^2
   points: 41            # grid points per side
+steering:               # (not a paper figure) the action against the heading error phi of a far target
+  distance: 30.0        # target distance (30a: the projection radius, so every farther target looks the same)
+  points: 73            # values of phi over [-pi, pi] (odd: phi = 0 is one of them)
 local:                  # Fig. 3
   targets: [[10, 0], [10, 10], [0, 10], [-10, 10], [-10, 0]]      # full-control and rotor (a-d)
   targets_translator: [[10, 0], [10, 10], [0, 10], [-10, 10], [-10, 0], [-10, -10], [0, -10], [10, -10]]

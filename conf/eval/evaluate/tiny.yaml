@@ -4,6 +4,8 @@ defaults:
   - _self_
 policy_maps:
   points: 9
+steering:
+  points: 9
 local:
   targets: [[10, 0], [-10, 0]]
   targets_translator: [[10, 0], [0, -10]]
