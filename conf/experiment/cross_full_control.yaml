@@ -11,7 +11,7 @@ collector:
   total_frames: 400000  # with the demonstrations below; without them 300k gave cross transport 0.700 v_max and
                         # 600k 0.737 (docs/TRAINING.md)
   demo_frames: 100000   # first 100k frames by the geodesic planner (+ OU noise 0.1), then BC, since 2026-12-16:
-  demo_noise: 0.1       # cross transport 0.745 vs 0.736 v_max (600k frames without), first passage 7.64 vs 7.62 tau;
+  demo_noise: 0.1       # cross transport 0.745 vs 0.736 v_max (600k frames without), first passage 7.64 vs 7.62 tau (online actors);
                         # seeds 1, 2: 0.769, 0.728 (docs/RESULTS.md#what-it-took)
 agent:
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
