@@ -7,6 +7,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs.worlds import sample_start_goal
+from ..physics.motors import ACTION_NAMES
 
 
 class FixedEvalSet:
@@ -85,7 +86,7 @@ def policy_map_figure(actor, net, device="cpu", title: str | None = None):
     import matplotlib.pyplot as plt
 
     xs, act = policy_map(actor, net, device)
-    names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[net.motor]
+    names = ACTION_NAMES[net.motor]
     ranges = {"w'": (-1, 1), "v'": (0, 1)}
     fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False)
     ext = [xs[0].item(), xs[-1].item(), xs[0].item(), xs[-1].item()]

@@ -19,7 +19,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs import MotorEnv
-from ..physics.motors import ConfigError, mirror_action
+from ..physics.motors import ACTION_NAMES, ConfigError, mirror_action
 from . import figures
 from .baselines import make_baseline, parse_baseline
 from .stats import proportion, summary
@@ -227,7 +227,7 @@ def policy_maps(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         td = start_state(env, torch.zeros(3), goals.to(env.device))
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             act = e.make(env)(td).get("action").cpu().reshape(pts, pts, -1)
-        names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[e.meta["motor"]]
+        names = ACTION_NAMES[e.meta["motor"]]
         maps.append((e.label, names, act))
         for k, name in enumerate(names):
             res.setdefault(f"fig2_policy_map_{name[0]}", {})[e.label] = summary(act[..., k], unit="normalised")
@@ -256,7 +256,7 @@ def steering(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             act = e.make(env)(td).get("action").cpu()
         motor = e.meta["motor"]
-        names = {"full_control": ["w'", "v'"], "rotor": ["w'"], "translator": ["v'"]}[motor]
+        names = ACTION_NAMES[motor]
         laws.append((e.label, names, act))
         asym = (act - mirror_action(motor, act.flip(0))).abs().amax(-1) / 2
         res.setdefault("steering_asymmetry", {})[e.label] = summary(asym, unit="normalised")
@@ -473,8 +473,8 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     return res
 
 
-PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_space=free_space, localization=localization,
-                 channels=channels, timed_arrival=timed_arrival)
+PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_space=free_space,
+                 localization=localization, channels=channels, timed_arrival=timed_arrival)
 
 
 def experiment_names(experiment) -> list:

@@ -11,6 +11,7 @@ import torch
 
 MOTOR_TYPES = ("full_control", "rotor", "translator")
 ACTION_DIMS = {"full_control": 2, "rotor": 1, "translator": 1}
+ACTION_NAMES = {"full_control": ("w'", "v'"), "rotor": ("w'",), "translator": ("v'",)}  # the components, in order
 # Normalised action bounds per motor: full_control (w', v'), rotor (w',), translator (v',).
 ACTION_LOW = {"full_control": (-1.0, 0.0), "rotor": (-1.0,), "translator": (0.0,)}
 ACTION_HIGH = {"full_control": (1.0, 1.0), "rotor": (1.0,), "translator": (1.0,)}
