@@ -236,6 +236,8 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     assert ship.main([str(src), "from_cfg"]) == 0 and ship.main([str(src), "no_mirror", "--no-mirror"]) == 0
     assert ckmod.load_checkpoint(tmp_path / "pretrained" / "from_cfg.pt")["export"] == {"actor": "target", "mirror": True}
     assert ckmod.load_checkpoint(tmp_path / "pretrained" / "no_mirror.pt")["export"] == {"actor": "target", "mirror": False}
+    again = ckmod.export_policy(exported["on"], tmp_path / "again.pt", mirror=True)  # a policy file re-exported
+    assert ckmod.load_checkpoint(again)["source"] == ckmod.load_checkpoint(exported["on"])["source"] == str(src.resolve())
     with pytest.raises(ConfigError, match="no target actor"):  # a policy file has no loss state
         ckmod.export_policy(exported["on"], tmp_path / "x.pt", actor="target")
     with pytest.raises(ConfigError, match="allowed: online, target"):

@@ -154,6 +154,8 @@ def export_policy(src, dest, extra: dict | None = None, actor: str = "online", m
         payload["net"] = {**payload["net"], "mirror": True}
     payload["export"] = {"actor": actor, "mirror": bool(payload["net"].get("mirror", False))}
     payload["source"] = str(Path(ck["path"]).resolve())
+    if ck.get("source"):  # re-exporting an exported file (e.g. with --mirror): keep the training run's path
+        payload["source"], payload["reexported_from"] = ck["source"], payload["source"]
     payload.update(extra or {})
     dest = Path(dest)
     save_checkpoint(dest, payload)
