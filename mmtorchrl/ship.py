@@ -44,15 +44,13 @@ def main(argv=None) -> int:
         what = "" if a.out else " (a shipped policy)"
         print(f"ship: {dest} already exists{what}; pass --force to replace it", file=sys.stderr)
         return 2
-    try:
-        ship_cfg = (load_checkpoint(a.checkpoint).get("config") or {}).get("ship") or {}
-        actor = a.actor or ship_cfg.get("actor", "online")
-        mirror = bool(ship_cfg.get("mirror", False)) if a.mirror is None else a.mirror
-        dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=actor, mirror=mirror)
+    try:  # no --actor / --mirror: the run's ship node decides (export_policy reads it)
+        dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=a.actor, mirror=a.mirror)
     except ConfigError as e:
         print(e, file=sys.stderr)
         return 2
-    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB; {actor} actor{', mirror-symmetric' if mirror else ''})")
+    done = load_checkpoint(dest)["export"]
+    print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB; {done['actor']} actor{', mirror-symmetric' if done['mirror'] else ''})")
     return 0
 
 

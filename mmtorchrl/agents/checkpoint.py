@@ -129,7 +129,8 @@ ACTORS = ("online", "target")
 _TARGET_ACTOR = "target_actor_network_params.module."
 
 
-def export_policy(src, dest, extra: dict | None = None, actor: str = "online", mirror: bool = False) -> Path:
+def export_policy(src, dest, extra: dict | None = None, actor: str | None = "online",
+                  mirror: bool | None = False) -> Path:
     """Write the policy part of checkpoint `src` (actor weights, network config, meta, the resolved
     training config, frame/update counters, best evaluation) to `dest`: a small file that
     load_policy() reads like a checkpoint (this is how mmtorchrl/pretrained/*.pt are made).
@@ -138,10 +139,15 @@ def export_policy(src, dest, extra: dict | None = None, actor: str = "online", m
     actor="target" exports the loss's target actor (the Polyak average of the online actor's recent
     weights, `agent.tau`) instead of the online one; only a training checkpoint holds it.
     mirror=True exports the network as mirror-symmetric (`agent.mirror`): the same weights, each action
-    the mean of the actor's on the observation and (mirrored back) on its mirror image."""
+    the mean of the actor's on the observation and (mirrored back) on its mirror image.
+    actor=None / mirror=None: as the run's config says (its `ship` node, set by a recipe), else online / no.
+    The file's "export" field records what was written."""
+    ck = load_checkpoint(src)
+    ship = (ck.get("config") or {}).get("ship") or {}
+    actor = ship.get("actor", "online") if actor is None else actor
+    mirror = bool(ship.get("mirror", False)) if mirror is None else mirror
     if actor not in ACTORS:
         raise ConfigError(f"export: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
-    ck = load_checkpoint(src)
     keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival")
     payload = {k: ck[k] for k in keep if k in ck}
     if actor == "target":

@@ -215,6 +215,14 @@ def _truncate_at_arrival(poses, first_arrival, times):
 
 # ---- protocols -------------------------------------------------------------------------------
 @torch.no_grad()
+def actions_at(entry: PolicyEntry, st: Settings, goals: torch.Tensor) -> torch.Tensor:
+    """Deterministic actions (n, action_dim) of a motor at (0, 0), theta = 0, for each target in goals (n, 2)."""
+    env = make_env_for(entry, st, goals.shape[0], task=entry.meta.get("task") or "navigation")
+    td = start_state(env, torch.zeros(3), goals.to(env.device))
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        return entry.make(env)(td).get("action").cpu()
+
+
 def policy_maps(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     """Fig. 2: actions of a motor at (0, 0), theta = 0, over a grid of target positions."""
     ext, pts = float(cfg.extent), int(cfg.points)
@@ -223,10 +231,7 @@ def policy_maps(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     goals = torch.stack([gx, gy], -1).reshape(-1, 2)
     res, maps, rows = {}, [], []
     for e in entries:
-        env = make_env_for(e, st, goals.shape[0], task=e.meta.get("task") or "navigation")
-        td = start_state(env, torch.zeros(3), goals.to(env.device))
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            act = e.make(env)(td).get("action").cpu().reshape(pts, pts, -1)
+        act = actions_at(e, st, goals).reshape(pts, pts, -1)
         names = ACTION_NAMES[e.meta["motor"]]
         maps.append((e.label, names, act))
         for k, name in enumerate(names):
@@ -251,10 +256,7 @@ def steering(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     goals = dist * torch.stack([torch.cos(phis), torch.sin(phis)], -1)
     res, laws, rows = {}, [], []
     for e in entries:
-        env = make_env_for(e, st, pts, task=e.meta.get("task") or "navigation")
-        td = start_state(env, torch.zeros(3), goals.to(env.device))
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            act = e.make(env)(td).get("action").cpu()
+        act = actions_at(e, st, goals)
         motor = e.meta["motor"]
         names = ACTION_NAMES[motor]
         laws.append((e.label, names, act))
