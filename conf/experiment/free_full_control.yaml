@@ -12,5 +12,5 @@ agent:
 collector:
   total_frames: 600000
 ship:
-  actor: target         # the Polyak-averaged target actor: transport 0.912 vs 0.909 (online) on a validation run (docs/RESULTS.md)
-  mirror: true          # mirror-symmetric: transport 0.921 with the target actor; first arrival and sigma unchanged
+  actor: target         # the Polyak-averaged target actor: transport 0.911 vs 0.908 (online) on a validation run (docs/RESULTS.md)
+  mirror: true          # mirror-symmetric: transport 0.920 with the target actor; first arrival and distance at the target unchanged

@@ -15,5 +15,5 @@ agent:
 collector:
   total_frames: 600000
 ship:
-  actor: target         # the Polyak-averaged target actor: transport 0.916 vs 0.911 (online) on a validation run (docs/RESULTS.md)
-  mirror: false         # a symmetrised rotor loses its circling direction at the target: sigma 1.65a vs 1.54a
+  actor: target         # the Polyak-averaged target actor: transport 0.915 vs 0.911 (online) on a validation run (docs/RESULTS.md)
+  mirror: false         # a symmetrised rotor loses its circling direction at the target: distance 1.63a vs 1.51a
