@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/square_rotor_R1.pt: rotor R=1, square channel (finite), navigation
 #   python train.py experiment=square_rotor_R1
-#   python -m mmtorchrl.ship outputs/experiment/square_rotor_R1/<time>/checkpoints/best.pt square_rotor_R1 --force
+#   python -m mmtorchrl.ship outputs/experiment/square_rotor_R1/<time>/checkpoints/best.pt square_rotor_R1 --force   (exports as ship: below)
 defaults:
   - _channel
   - override /motor: rotor
@@ -12,3 +12,7 @@ motor:
   R: 1.0
 agent:
   preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
+ship:
+  actor: online
+  mirror: true          # mirror-symmetric: square transport 0.757 vs 0.746, first passage 6.65 vs 6.78 tau on a
+                        # validation run (docs/RESULTS.md#what-it-took); in the cross channel no gain (0.769 vs 0.767)
