@@ -35,6 +35,7 @@ train:
     num_episodes: 100     # size of the evaluation set (0 = no evaluation)
     seed: 12345           # seed of the evaluation set and of its Brownian noise
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
+    target_actor: false   # also evaluate the loss's target actor (eval_target/ in TensorBoard); best.pt = best of both
   logger:
     tensorboard: true     # TensorBoard event files in <run dir>/tb (train/, eval/, time/, hparams, policy map)
     progress: true        # tqdm progress bar with frames, success rate and speed
@@ -44,6 +45,7 @@ train:
 
 ship:                     # how `python -m mmtorchrl.ship <run>/checkpoints/best.pt <name>` exports this run's policy
   actor: online           # online: the actor the run evaluated | target: the loss's Polyak-averaged target actor (agent.tau)
+                          # | best: the one that won best.pt's evaluation (train.eval.target_actor; else online)
   mirror: false           # true: exported mirror-symmetric (each action the mean over the observation and its mirror image)
 
 resume: null              # path to a checkpoint (or its run dir) to continue training from

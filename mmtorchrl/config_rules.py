@@ -33,7 +33,7 @@ TRAIN_RULES = {
     "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
     "agent.channels_last": "bool", "agent.bf16": "bool", "agent.mirror": "bool", "replay.prioritized": "bool",
     "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
-    "train.checkpoint.save_replay": "bool",
+    "train.checkpoint.save_replay": "bool", "train.eval.target_actor": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0",
     "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
@@ -50,7 +50,7 @@ TRAIN_RULES = {
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
     "train.eval.max_distance": ">0|null", "train.checkpoint.every_frames": "int>=0",
-    "ship.actor": ("online", "target"), "ship.mirror": "bool",
+    "ship.actor": ("online", "target", "best"), "ship.mirror": "bool",
 }
 
 EVALUATE_RULES = {

@@ -29,7 +29,8 @@ def main(argv=None) -> int:
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
     ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")
     ap.add_argument("--actor", choices=ACTORS, default=None,
-                    help="online: the actor the run evaluated; target: the loss's Polyak-averaged target actor "
+                    help="online: the actor the run evaluated; target: the loss's Polyak-averaged target actor; "
+                         "best: the one that won best.pt's evaluation (train.eval.target_actor) "
                          "(default: the run config's ship.actor, else online)")
     ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
                     help="make the policy mirror-symmetric: each action the mean over the observation and its "

@@ -240,7 +240,15 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     assert ckmod.load_checkpoint(again)["source"] == ckmod.load_checkpoint(exported["on"])["source"] == str(src.resolve())
     with pytest.raises(ConfigError, match="no target actor"):  # a policy file has no loss state
         ckmod.export_policy(exported["on"], tmp_path / "x.pt", actor="target")
-    with pytest.raises(ConfigError, match="allowed: online, target"):
+    ck["best_actor"] = "target"  # train.eval.target_actor: the target actor won best.pt's evaluation
+    torch.save(ck, src)
+    assert ship.main([str(src), "best", "--actor", "best", "--no-mirror"]) == 0
+    assert ckmod.load_checkpoint(tmp_path / "pretrained" / "best.pt")["export"] == {"actor": "target", "mirror": False}
+    torch.testing.assert_close(load_policy(tmp_path / "pretrained" / "best.pt")(td.clone())["action"], ref_target)
+    del ck["best_actor"]  # a run without it: best is the online actor
+    torch.save(ck, src)
+    assert ckmod.load_checkpoint(ckmod.export_policy(src, tmp_path / "b2.pt", actor="best"))["export"]["actor"] == "online"
+    with pytest.raises(ConfigError, match="allowed: online, target, best"):
         ckmod.export_policy(src, tmp_path / "x.pt", actor="ema")
 
 

@@ -47,8 +47,10 @@ def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
     assert (m["motor"], m["world"], m["task"]) == (cfg.motor.name, cfg.world.name, cfg.task.name)
     assert m["R"] == pytest.approx(float(cfg.motor.R)) and m["W"] == cfg.env.sensor_size
     # exported as the recipe's ship node says (files shipped before it existed: the online actor, as is)
-    export = load_checkpoint(PRETRAINED_DIR / f"{name}.pt").get("export", {"actor": "online", "mirror": policy.net.mirror})
-    assert export == {"actor": cfg.ship.actor, "mirror": bool(cfg.ship.mirror or cfg.agent.mirror)}, export
+    ck = load_checkpoint(PRETRAINED_DIR / f"{name}.pt")
+    export = ck.get("export", {"actor": "online", "mirror": policy.net.mirror})
+    actor = ck.get("best_actor", "online") if cfg.ship.actor == "best" else cfg.ship.actor  # best: what won best.pt
+    assert export == {"actor": actor, "mirror": bool(cfg.ship.mirror or cfg.agent.mirror)}, export
     assert policy.net.mirror == export["mirror"]
     motor, R = m["motor"], float(m["R"])
     torch.manual_seed(0)

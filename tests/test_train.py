@@ -70,6 +70,45 @@ def test_same_seed_same_first_losses(tmp_path):
     assert first != [(h["critic_loss"], h["actor_loss"]) for h in c if "critic_loss" in h]
 
 
+def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path):
+    """train.eval.target_actor evaluates the loss's target actor beside the online one (eval_target/),
+    best.pt records which won (ship.actor=best exports that one), and the training itself is untouched:
+    the same losses and the same last.pt weights as without it."""
+    from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
+
+    over = ("train.logger.tensorboard=false", "train.eval.every_frames=64", "collector.total_frames=448")
+    a = train(_cfg(*over), run_dir=tmp_path / "a")
+    b = train(_cfg(*over, "train.eval.target_actor=true"), run_dir=tmp_path / "b")
+    evals = [h for h in b["history"] if "eval/success_rate" in h]
+    assert len(evals) == 7 and all("eval_target/success_rate" in h and "eval_target/return" in h for h in evals)
+    assert not any("eval_target/success_rate" in h for h in a["history"])
+    assert [h.get("critic_loss") for h in a["history"]] == [h.get("critic_loss") for h in b["history"]]
+    last_a, last_b = (load_checkpoint(tmp_path / r / "checkpoints" / "last.pt") for r in "ab")
+    assert all(torch.equal(last_a["actor"][k], last_b["actor"][k]) for k in last_a["actor"])
+    # best.pt is the best evaluation over both actors, replayed with the trainer's own rule
+    from types import SimpleNamespace
+
+    from mmtorchrl.agents.trainer import Trainer
+
+    rule = Trainer.__new__(Trainer)
+    rule.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
+    best, best_actor, best_frames = None, None, None
+    for h in evals:
+        ev = {k: h[f"eval/{k}"] for k in ("success_rate", "return", "mean_arrival_time")}
+        ev_t = {k: h[f"eval_target/{k}"] for k in ("success_rate", "return", "mean_arrival_time")}
+        ev, which = (ev_t, "target") if rule.beats(ev_t, ev) else (ev, "online")
+        if best is None or rule.beats(ev, best):
+            best, best_actor, best_frames = ev, which, h["frames"]
+    best_pt = load_checkpoint(tmp_path / "b" / "checkpoints" / "best.pt")
+    assert (best_pt["best_actor"], best_pt["frames"]) == (best_actor, best_frames) and b["best_actor"] == best_actor
+    assert best_pt["best_success"] == best["success_rate"]
+    exported = export_policy(tmp_path / "b" / "checkpoints" / "best.pt", tmp_path / "best.pt", actor="best")
+    ex = load_checkpoint(exported)
+    assert ex["export"]["actor"] == best_pt["best_actor"]
+    want = best_pt["actor"] if best_pt["best_actor"] == "online" else target_actor_weights(best_pt["loss"])
+    assert all(torch.equal(ex["actor"][k], want[k]) for k in want)
+
+
 def _cli(args, **kw):
     env = dict(os.environ, RL_WARNINGS="0")
     return subprocess.Popen([sys.executable, str(ROOT / "train.py"), *args], cwd=kw.pop("cwd", ROOT), env=env,

@@ -125,8 +125,14 @@ def load_policy(path_or_name, device="cpu", env=None) -> Policy:
     return policy
 
 
-ACTORS = ("online", "target")
+ACTORS = ("online", "target", "best")
 _TARGET_ACTOR = "target_actor_network_params.module."
+
+
+def target_actor_weights(loss_state: dict) -> dict:
+    """The loss's target actor as an actor state dict (keys of `Actor.module`), from a loss state dict
+    (DDPG's and TD3's name it the same); {} when it holds none."""
+    return {k[len(_TARGET_ACTOR):]: v for k, v in (loss_state or {}).items() if k.startswith(_TARGET_ACTOR)}
 
 
 def export_policy(src, dest, extra: dict | None = None, actor: str | None = "online",
@@ -138,6 +144,8 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
 
     actor="target" exports the loss's target actor (the Polyak average of the online actor's recent
     weights, `agent.tau`) instead of the online one; only a training checkpoint holds it.
+    actor="best": the one whose evaluation made this checkpoint best.pt (online unless the run had
+    `train.eval.target_actor` on and the target actor won; the checkpoint's `best_actor`).
     mirror=True exports the network as mirror-symmetric (`agent.mirror`): the same weights, each action
     the mean of the actor's on the observation and (mirrored back) on its mirror image.
     actor=None / mirror=None: as the run's config says (its `ship` node, set by a recipe), else online / no.
@@ -148,10 +156,12 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
     mirror = bool(ship.get("mirror", False)) if mirror is None else mirror
     if actor not in ACTORS:
         raise ConfigError(f"export: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
-    keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival")
+    if actor == "best":
+        actor = ck.get("best_actor", "online")
+    keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival", "best_actor")
     payload = {k: ck[k] for k in keep if k in ck}
     if actor == "target":
-        weights = {k[len(_TARGET_ACTOR):]: v for k, v in (ck.get("loss") or {}).items() if k.startswith(_TARGET_ACTOR)}
+        weights = target_actor_weights(ck.get("loss"))
         if not weights:
             raise ConfigError(f"export: {ck['path']!r} holds no target actor (a policy file, not a training "
                               "checkpoint); export the online actor or use the run's checkpoints/best.pt")

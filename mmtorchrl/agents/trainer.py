@@ -8,6 +8,7 @@ on the fixed set, checkpoint.
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import random
 import signal
@@ -24,7 +25,7 @@ from ..config_rules import TRAIN_RULES, check_config
 from ..factories import make_env
 from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
-from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state, target_actor_weights
 from .curriculum import DistanceCurriculum
 from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
@@ -127,6 +128,7 @@ class Trainer:
         self.best_success = -1.0
         self.best_arrival = float("inf")  # mean arrival time of the best evaluation (breaks success ties)
         self.best_return = -float("inf")  # mean return of the best evaluation (localization's criterion)
+        self.best_actor = "online"  # which actor gave best.pt's evaluation (train.eval.target_actor)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         self.interrupted = False  # set by request_stop (Ctrl-C, SIGTERM): run() stops after its batch
@@ -134,6 +136,9 @@ class Trainer:
         eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
                                      seed=int(e.seed)) if int(e.num_episodes) > 0 else None
+        # train.eval.target_actor: evaluate the loss's target actor too, in a copy of the actor module
+        self.target_actor = (copy.deepcopy(self.actor) if self.eval_set is not None and e.get("target_actor")
+                             else None)
         if cfg.get("resume"):
             self.load(cfg.resume)
         elif (self.run_dir / "checkpoints" / "last.pt").exists():  # never overwrite another run's checkpoints
@@ -149,7 +154,7 @@ class Trainer:
             "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
             "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
             "updates": self.updates, "best_success": self.best_success, "best_arrival": self.best_arrival,
-            "best_return": self.best_return,
+            "best_return": self.best_return, "best_actor": self.best_actor,
             "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
         if with_replay:
@@ -187,6 +192,7 @@ class Trainer:
         self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
         self.best_arrival = ck.get("best_arrival", float("inf"))
         self.best_return = ck.get("best_return", -float("inf"))
+        self.best_actor = ck.get("best_actor", "online")
         if "replay" in ck:
             self.replay.load_state_dict(ck["replay"])
         set_rng_state(ck["rng"], self.env)
@@ -347,6 +353,13 @@ class Trainer:
                     if self.eval_set is not None:
                         ev = self.eval_set.run(self.actor)
                         rec.update({f"eval/{k}": v for k, v in ev.items()})
+                        which = "online"
+                        if self.target_actor is not None:  # the Polyak average: best.pt may come from it
+                            self.target_actor.module.load_state_dict(target_actor_weights(self.loss.state_dict()))
+                            ev_target = self.eval_set.run(self.target_actor)
+                            rec.update({f"eval_target/{k}": v for k, v in ev_target.items()})
+                            if self.beats(ev_target, ev):
+                                ev, which = ev_target, "target"
                         if writer is not None:
                             writer.add_figure("eval/policy_map", policy_map_figure(
                                 self.actor, self.net, self.device, title=f"{self.frames} frames"), self.frames)
@@ -354,6 +367,7 @@ class Trainer:
                             self.best_success = ev["success_rate"]
                             self.best_return = ev["return"]
                             self.best_arrival = _arrival(ev)
+                            self.best_actor = which
                             self.save("best.pt", with_replay=False)
                     next_eval += eval_every
                 self.history.append(rec)
@@ -409,21 +423,27 @@ class Trainer:
         """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call)."""
         self.interrupted = True
 
-    def is_better(self, ev: dict) -> bool:
-        """An evaluation beats the best so far if it succeeds more often, or as often and arrives
-        sooner on average (success saturates early in free space; arrival time keeps improving).
+    def beats(self, ev: dict, ref: dict) -> bool:
+        """Evaluation `ev` beats `ref` if it succeeds more often, or as often and arrives sooner on
+        average (success saturates early in free space; arrival time keeps improving).
         Localization (no termination) compares the return instead: steps spent within the
         threshold, which rewards both a fast arrival and staying."""
         if not self.env.task.terminates_on_arrival:
-            return ev["return"] > self.best_return
-        if ev["success_rate"] != self.best_success:
-            return ev["success_rate"] > self.best_success
-        return _arrival(ev) < self.best_arrival
+            return ev["return"] > ref["return"]
+        if ev["success_rate"] != ref["success_rate"]:
+            return ev["success_rate"] > ref["success_rate"]
+        return _arrival(ev) < _arrival(ref)
+
+    def is_better(self, ev: dict) -> bool:
+        """Whether evaluation `ev` beats the best so far (`beats`), i.e. replaces best.pt."""
+        return self.beats(ev, {"success_rate": self.best_success, "return": self.best_return,
+                               "mean_arrival_time": self.best_arrival})
 
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
         s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
-             "replay_size": len(self.replay), "best_eval_success": self.best_success, "run_dir": str(self.run_dir),
+             "replay_size": len(self.replay), "best_eval_success": self.best_success, "best_actor": self.best_actor,
+             "run_dir": str(self.run_dir),
              "interrupted": self.interrupted}
         if evals:
             s["final_eval_success"] = evals[-1]["eval/success_rate"]
