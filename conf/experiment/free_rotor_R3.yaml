@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_rotor_R3.pt: rotor R=3, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_rotor_R3
-#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R3/<time>/checkpoints/best.pt free_rotor_R3 --force
+#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R3/<time>/checkpoints/best.pt free_rotor_R3 --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: rotor
@@ -10,6 +10,14 @@ defaults:
 motor:
   R: 3.0
 agent:
-  preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
+  preact_l2: 0.0        # no pre-activation penalty (1e-3, 3e-3 and 1e-2 widened the station-keeping circle, docs/RESULTS.md)
+  bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style)
 collector:
   total_frames: 600000
+  demo_frames: 100000   # first 100k frames by the steering rule (demo_baseline auto, + OU noise 0.1), then BC towards
+  demo_noise: 0.1       # its actions: without them the actor's steering law saturated (bang-bang, transport 0.02 v_max lower)
+train:
+  eval:
+    target_actor: true  # evaluate the Polyak-averaged target actor too; best.pt = the better of the two
+ship:
+  actor: best           # the actor that won best.pt's evaluation
