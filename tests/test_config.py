@@ -171,6 +171,8 @@ def test_experiments_cover_the_shipped_line_up():
     ("env.brownian=maybe", "env.brownian", "true or false"),  # was accepted (a non-empty string is true)
     ("world.periodic=yes", "world.periodic", "true or false"),
     ("train.logger.progress=off", "train.logger.progress", "true or false"),
+    ("train.eval.target_actor=both", "train.eval.target_actor", "true or false"),
+    ("ship.actor=ema", "ship.actor", "allowed: online, target, best"),
 ])
 def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
     from mmtorchrl.agents.trainer import Trainer
