@@ -76,12 +76,18 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     the same losses and the same last.pt weights as without it."""
     from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
-    over = ("train.logger.tensorboard=false", "train.eval.every_frames=64", "collector.total_frames=448")
-    a = train(_cfg(*over), run_dir=tmp_path / "a")
+    from mmtorchrl.agents import runlog
+
+    over = ("train.eval.every_frames=64", "collector.total_frames=448")
+    a = train(_cfg(*over, "train.logger.tensorboard=false"), run_dir=tmp_path / "a")
     b = train(_cfg(*over, "train.eval.target_actor=true"), run_dir=tmp_path / "b")
     evals = [h for h in b["history"] if "eval/success_rate" in h]
     assert len(evals) == 7 and all("eval_target/success_rate" in h and "eval_target/return" in h for h in evals)
     assert not any("eval_target/success_rate" in h for h in a["history"])
+    success_panel = runlog.learning_curve_figure(tmp_path / "b").axes[0]
+    lines = {ln.get_label(): ln for ln in success_panel.get_lines()}
+    assert list(lines["evaluation, target actor"].get_ydata()) == pytest.approx(
+        [h["eval_target/success_rate"] for h in evals])  # the learning curve shows both actors
     assert [h.get("critic_loss") for h in a["history"]] == [h.get("critic_loss") for h in b["history"]]
     last_a, last_b = (load_checkpoint(tmp_path / r / "checkpoints" / "last.pt") for r in "ab")
     assert all(torch.equal(last_a["actor"][k], last_b["actor"][k]) for k in last_a["actor"])

@@ -77,9 +77,12 @@ def eval_history(run_dir) -> list[dict]:
 CURVE_PANELS = (
     ("success", [("train/episode_success", "training episodes (with exploration noise)"),
                  ("train/demo_episode_success", "demonstrator's episodes"),
-                 ("eval/success_rate", "evaluation (deterministic, fixed set)")]),
-    ("return", [("train/episode_return", "training episodes"), ("eval/return", "evaluation")]),
-    ("mean arrival time / τ", [("eval/mean_arrival_time", "evaluation")]),
+                 ("eval/success_rate", "evaluation (deterministic, fixed set)"),
+                 ("eval_target/success_rate", "evaluation, target actor")]),
+    ("return", [("train/episode_return", "training episodes"), ("eval/return", "evaluation"),
+                ("eval_target/return", "evaluation, target actor")]),
+    ("mean arrival time / τ", [("eval/mean_arrival_time", "evaluation"),
+                               ("eval_target/mean_arrival_time", "evaluation, target actor")]),
     ("loss", [("train/critic_loss", "critic"), ("train/bc_loss", "behaviour cloning")]),
     ("curriculum distance / a", [("train/curriculum_distance", "max start-target distance")]),
 )
@@ -114,7 +117,7 @@ def learning_curve_figure(run_dir):
     for ax, (title, series) in zip(axes[:, 0], panels):
         for tag, label in series:
             x, y = np.asarray(sc[tag][0]), np.asarray(sc[tag][1], dtype=float)
-            if tag.startswith("eval/"):
+            if tag.startswith(("eval/", "eval_target/")):
                 ax.plot(x, y, "o-", ms=3, label=label)
             else:
                 k = max(1, min(20, len(y) // 5))
