@@ -240,6 +240,12 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     assert ckmod.load_checkpoint(again)["source"] == ckmod.load_checkpoint(exported["on"])["source"] == str(src.resolve())
     with pytest.raises(ConfigError, match="no target actor"):  # a policy file has no loss state
         ckmod.export_policy(exported["on"], tmp_path / "x.pt", actor="target")
+    # an exported target actor re-exported (actor=None: the one it holds, or naming it) stays the target actor
+    for kw in ({"actor": None}, {"actor": "target"}, {"actor": None, "mirror": True}):
+        re = ckmod.load_checkpoint(ckmod.export_policy(exported["tg"], tmp_path / "re.pt", **kw))
+        assert re["export"]["actor"] == "target" and all(torch.equal(re["actor"][k], v) for k, v in target.state_dict().items())
+    with pytest.raises(ConfigError, match="holding the target actor only"):  # its online actor is not in it
+        ckmod.export_policy(exported["tg"], tmp_path / "x.pt", actor="online")
     ck["best_actor"] = "target"  # train.eval.target_actor: the target actor won best.pt's evaluation
     torch.save(ck, src)
     assert ship.main([str(src), "best", "--actor", "best", "--no-mirror"]) == 0

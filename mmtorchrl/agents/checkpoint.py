@@ -149,10 +149,13 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
     mirror=True exports the network as mirror-symmetric (`agent.mirror`): the same weights, each action
     the mean of the actor's on the observation and (mirrored back) on its mirror image.
     actor=None / mirror=None: as the run's config says (its `ship` node, set by a recipe), else online / no.
-    The file's "export" field records what was written."""
+    The file's "export" field records what was written. An exported file holds one actor only (its
+    "export" field says which): re-exporting it (e.g. to add --mirror) keeps that actor, by default too."""
     ck = load_checkpoint(src)
+    stored = (ck.get("export") or {}).get("actor", "online")  # whose weights ck["actor"] are
     ship = (ck.get("config") or {}).get("ship") or {}
-    actor = ship.get("actor", "online") if actor is None else actor
+    if actor is None:  # a policy file: the actor it holds; a training checkpoint: the run's ship node
+        actor = stored if ck.get("export") else ship.get("actor", "online")
     mirror = bool(ship.get("mirror", False)) if mirror is None else mirror
     if actor not in ACTORS:
         raise ConfigError(f"export: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
@@ -160,12 +163,15 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
         actor = ck.get("best_actor", "online")
     keep = ("meta", "net", "actor", "config", "frames", "updates", "best_success", "best_arrival", "best_actor")
     payload = {k: ck[k] for k in keep if k in ck}
-    if actor == "target":
+    if actor == "target" and stored != "target":
         weights = target_actor_weights(ck.get("loss"))
         if not weights:
             raise ConfigError(f"export: {ck['path']!r} holds no target actor (a policy file, not a training "
                               "checkpoint); export the online actor or use the run's checkpoints/best.pt")
         payload["actor"] = weights
+    elif actor != stored:
+        raise ConfigError(f"export: {ck['path']!r} is a policy file holding the {stored} actor only; export "
+                          f"actor={stored} or use the run's checkpoints/best.pt for the {actor} actor")
     if mirror:
         payload["net"] = {**payload["net"], "mirror": True}
     payload["export"] = {"actor": actor, "mirror": bool(payload["net"].get("mirror", False))}
