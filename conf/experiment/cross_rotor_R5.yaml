@@ -11,8 +11,9 @@ motor:
   R: 5.0
 agent:
   preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
-  bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style), as the translators and timed_rotor_R5
+  bc_weight: 20.0       # behaviour cloning on the demonstrations (TD3+BC style); 20 and 200k frames since 2026-12-16 (session 13),
+                        # 5 and 100k before: see docs/RESULTS.md#channels-fig-5
 collector:
   total_frames: 400000
-  demo_frames: 100000   # first 100k frames by the geodesic planner (+ OU noise 0.1), since 2026-12-16:
+  demo_frames: 200000   # first 200k frames by the geodesic planner (+ OU noise 0.1); with 100k and bc_weight 5:
   demo_noise: 0.1       # cross transport 0.621 vs 0.559 v_max without, first passage 13.3 vs 40.5 tau (docs/RESULTS.md)
