@@ -152,10 +152,11 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
     The file's "export" field records what was written. An exported file holds one actor only (its
     "export" field says which): re-exporting it (e.g. to add --mirror) keeps that actor, by default too."""
     ck = load_checkpoint(src)
-    stored = (ck.get("export") or {}).get("actor", "online")  # whose weights ck["actor"] are
+    exported = ck.get("export")  # set in a policy file, absent in a training checkpoint
+    stored = (exported or {}).get("actor", "online")  # whose weights ck["actor"] are
     ship = (ck.get("config") or {}).get("ship") or {}
     if actor is None:  # a policy file: the actor it holds; a training checkpoint: the run's ship node
-        actor = stored if ck.get("export") else ship.get("actor", "online")
+        actor = stored if exported else ship.get("actor", "online")
     mirror = bool(ship.get("mirror", False)) if mirror is None else mirror
     if actor not in ACTORS:
         raise ConfigError(f"export: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
