@@ -16,7 +16,8 @@ collector:
   total_frames: 400000
   demo_frames: 200000   # first 200k frames by baseline:dp (the channel transport DP while the target is > 10a ahead,
   demo_baseline: dp     # the descent planner nearer; + OU noise 0.1), since 2026-12-16 (session 14): validation (1000
-  demo_noise: 0.1       # runs) transport 0.160 vs 0.152 v_max with 100k descent-planner frames and bc_weight 5 (docs/RESULTS.md)
+  demo_noise: 0.1       # runs) transport 0.160 vs 0.152 v_max with 100k descent-planner frames and bc_weight 5; a second
+                        # seed (env.seed=1) 0.151: a better shipped policy, not a proven better recipe (docs/RESULTS.md)
 train:
   eval:
     target_actor: true  # best.pt is the best evaluation of either actor (here the online actor's, at 225k frames)
