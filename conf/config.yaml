@@ -35,6 +35,9 @@ train:
     num_episodes: 100     # size of the evaluation set (0 = no evaluation)
     seed: 12345           # seed of the evaluation set and of its Brownian noise
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
+    min_distance: null    # smallest start-target distance; null = the arrival threshold (= max_distance: one fixed distance)
+    criterion: success    # best.pt: success (ties: faster mean arrival) | window (timed arrival: the fraction arriving
+                          # within [T_c, T_c + 1 tau], the protocol's in_window; ties: success, then arrival)
     target_actor: false   # also evaluate the loss's target actor (eval_target/ in TensorBoard); best.pt = best of both
   logger:
     tensorboard: true     # TensorBoard event files in <run dir>/tb (train/, eval/, time/, hparams, policy map)

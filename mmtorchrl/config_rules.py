@@ -44,12 +44,14 @@ TRAIN_RULES = {
     "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",
     "collector.updates_per_batch": "int>=0", "collector.warmup_transitions": "int>=0",
     "collector.init_random_frames": "int>=0", "collector.demo_frames": "int>=0", "collector.demo_noise": ">=0",
+    "collector.demo_label": "bool",
     "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",
     "replay.max_carry": "int>=1",
     "train.threads": "int>=1|null",
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
-    "train.eval.max_distance": ">0|null", "train.checkpoint.every_frames": "int>=0",
+    "train.eval.max_distance": ">0|null", "train.eval.min_distance": ">0|null",
+    "train.eval.criterion": ("success", "window"), "train.checkpoint.every_frames": "int>=0",
     "ship.actor": ("online", "target", "best"), "ship.mirror": "bool",
 }
 

@@ -198,6 +198,70 @@ def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
     torch.testing.assert_close(bc, (a - d["demo_action"]).pow(2).sum(-1).mean())
 
 
+def test_demo_label_labels_the_policys_own_frames(tmp_path):
+    """collector.demo_label=true (DAgger-style): after the demonstrations the policy acts, and every one of
+    its stored (unrelabelled) transitions carries the demonstrator's clean action for that state, so
+    behaviour cloning covers them; without demonstration frames it labels from the first frame."""
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import make_baseline
+
+    tr = Trainer(_cfg("collector.demo_frames=64", "collector.demo_noise=0.3", "agent.bc_weight=1.0",
+                      "collector.demo_label=true"), run_dir=tmp_path)
+    tr.run()
+    assert [h["demo"] for h in tr.history] == [1.0, 0.0, 0.0, 0.0]  # 64 demonstrator frames, then the policy
+    data = tr.replay[: len(tr.replay)]
+    own = data[~data["relabelled"].reshape(-1)]
+    assert bool(own["demo"].all())  # labelled, demonstrator's and policy's frames alike
+    clean = make_baseline(tr.env)(own.select("pose", "desired_goal").clone())["action"]
+    torch.testing.assert_close(own["demo_action"], clean)
+    # the policy's frames act with the actor (+ its OU noise), not the demonstrator: actions differ from labels
+    assert not torch.allclose(own["action"], own["demo_action"])
+    tr2 = Trainer(_cfg("agent.bc_weight=1.0", "collector.demo_label=true"), run_dir=tmp_path / "b")
+    tr2.run()
+    assert any("bc_loss" in h for h in tr2.history)
+
+
+def test_eval_window_rate_and_window_criterion(tmp_path):
+    """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
+    within [T_c, T_c + 1 tau] (recomputed here from each episode's reward), train.eval.min_distance =
+    max_distance puts every evaluation goal at that distance, and train.eval.criterion=window picks best.pt
+    by it; the criterion outside timed arrival and a min_distance below the threshold are one-line errors."""
+    from mmtorchrl.agents.evaluation import FixedEvalSet
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.physics.motors import ConfigError
+
+    cfg = _cfg("task=timed_arrival", "task.T_c=0.3", "train.eval.min_distance=2.0", "train.eval.max_distance=2.0",
+               "train.eval.criterion=window", "train.eval.num_episodes=16", "env.max_steps=20")
+    tr = Trainer(cfg, run_dir=tmp_path)
+    d = (tr.eval_set.goal - tr.eval_set.pose[:, :2]).norm(dim=-1)
+    torch.testing.assert_close(d, torch.full_like(d, 2.0))
+    tr.run()
+    evals = [h for h in tr.history if "eval/window_rate" in h]
+    assert len(evals) == 2
+    assert tr.best_window == max(h["eval/window_rate"] for h in evals)
+    # window_rate by hand: noise-free full control facing its goal at full speed (2a per control step) arrives
+    # 3.5a away at t = 0.2 tau and 30a away at t = 1.5 tau; with T_c = 0.1 the first is in [T_c, T_c + 1], the
+    # second late (a success, not in the window); with T_c = 0.3 the first is early (neither)
+    import mmtorchrl
+
+    def run(T_c, dist):
+        c = _cfg("task=timed_arrival", f"task.T_c={T_c}", "env.brownian=false")
+        es = FixedEvalSet(lambda **kw: mmtorchrl.make_env(c, **kw), 4, dist, min_distance=dist, max_steps=30)
+        rel = es.goal - es.pose[:, :2]
+        es.pose[:, 2] = torch.atan2(rel[:, 1], rel[:, 0])  # face the goal
+        go = lambda td: td.set("action", torch.tensor([[0.0, 1.0]]).expand(td.batch_size[0], 2).clone())  # noqa: E731
+        out = es.run(go)
+        return out["success_rate"], out["window_rate"]
+
+    assert run(0.1, 3.5) == (1.0, 1.0)
+    assert run(0.1, 30.0) == (1.0, 0.0)
+    assert run(0.3, 3.5) == (0.0, 0.0)
+    with pytest.raises(ConfigError, match="train.eval.criterion"):
+        Trainer(_cfg("train.eval.criterion=window"), run_dir=tmp_path / "b")
+    with pytest.raises(ConfigError, match="train.eval.min_distance"):
+        Trainer(_cfg("train.eval.min_distance=0.5"), run_dir=tmp_path / "c")
+
+
 def test_behaviour_cloning_needs_demonstrations(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
     from mmtorchrl.physics.motors import ConfigError

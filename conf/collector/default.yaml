@@ -12,3 +12,6 @@ demo_baseline: auto        # the demonstrator: a kind of mmtorchrl.eval.baseline
                            # the transport DP for targets > 10a ahead along +y, the planner otherwise)
 demo_baseline_params: {}   # BaselineParams fields for the demonstrator (e.g. {translator_rule: cone}; with dp: its planner)
 demo_noise: 0.3            # scale of the OU noise on the demonstrator's actions (the clean action is the BC target)
+demo_label: false          # true (DAgger-style): after the demonstrations the demonstrator keeps labelling the
+                           # policy's own states with its clean action, so behaviour cloning (agent.bc_weight) covers
+                           # every frame the policy visits, not only the demonstrator's

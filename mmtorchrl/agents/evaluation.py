@@ -11,17 +11,20 @@ from ..physics.motors import ACTION_NAMES
 
 
 class FixedEvalSet:
-    """`num_episodes` starts and goals drawn once from `seed` at distance <= max_distance, and an
-    eval env (same physics, its own generator reseeded before every evaluation, so each
-    evaluation sees the same Brownian noise)."""
+    """`num_episodes` starts and goals drawn once from `seed` at distance in [min_distance (default:
+    the arrival threshold), max_distance], and an eval env (same physics, its own generator reseeded
+    before every evaluation, so each evaluation sees the same Brownian noise). Timed arrival also
+    reports `window_rate`: the fraction arriving within [T_c, T_c + window] (the protocol's in_window)."""
 
     def __init__(self, make_env, num_episodes: int, max_distance: float, seed: int = 12345,
-                 max_steps: int | None = None):
+                 max_steps: int | None = None, min_distance: float | None = None, window: float = 1.0):
         self.env = make_env(num_envs=int(num_episodes), seed=seed)
         self.seed = seed
+        self.window = float(window)
         gen = torch.Generator(device=self.env.device).manual_seed(seed)
+        lo = self.env.task.threshold if min_distance is None else float(min_distance)
         self.pose, self.goal = sample_start_goal(int(num_episodes), self.env.prepared_map, float(max_distance),
-                                                 self.env.task.threshold, gen, self.env.device)
+                                                 lo, gen, self.env.device)
         self.max_steps = int(max_steps or self.env.max_steps or 100)
 
     @torch.no_grad()
@@ -59,6 +62,9 @@ class FixedEvalSet:
                "final_distance": dist.mean().item()}
         ok = ~torch.isnan(arrival)
         out["mean_arrival_time"] = arrival[ok].mean().item() if ok.any() else float("nan")
+        if env.task.name == "timed_arrival":  # arrival (success) is at t >= T_c; NaN (never) compares False
+            T_c = env.task.T_c
+            out["window_rate"] = int((arrival <= T_c + self.window + 1e-6).sum()) / n
         return out
 
 

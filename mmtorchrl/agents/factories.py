@@ -89,19 +89,31 @@ class DemoActor(TensorDictModuleBase):
         return td
 
 
-def make_demo_policy(cfg, env, action_spec, device="cpu"):
-    """Baseline demonstrator (collector.demo_baseline: a kind of mmtorchrl.eval.baselines) + its own
-    OU noise at the fixed scale collector.demo_noise."""
+def _demonstrator(cfg, env) -> DemoActor:
+    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.eval.baselines) as a DemoActor."""
     from ..eval.baselines import BASELINE_KINDS, make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
-    scale = float(cfg.collector.demo_noise)  # >= 0: config_rules.TRAIN_RULES
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
     params = dict(cfg.collector.get("demo_baseline_params") or {})  # BaselineParams fields
+    return DemoActor(make_baseline(env, kind, **params), keys)
+
+
+def make_demo_policy(cfg, env, action_spec, device="cpu"):
+    """Baseline demonstrator (collector.demo_baseline: a kind of mmtorchrl.eval.baselines) + its own
+    OU noise at the fixed scale collector.demo_noise."""
+    scale = float(cfg.collector.demo_noise)  # >= 0: config_rules.TRAIN_RULES
     ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
-    return TensorDictSequential(DemoActor(make_baseline(env, kind, **params), keys), ou)
+    return TensorDictSequential(_demonstrator(cfg, env), ou)
+
+
+def make_labelled_policy(cfg, env, explore):
+    """collector.demo_label (DAgger-style): the exploration policy acts, and the demonstrator, run
+    first on the same tensordict, labels each of the policy's own states with its clean action
+    ("demo_action", the behaviour-cloning target); the policy then overwrites "action"."""
+    return TensorDictSequential(_demonstrator(cfg, env), explore)
 
 
 # ====================================================================

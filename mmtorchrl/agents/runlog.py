@@ -62,15 +62,19 @@ def save_figure(fig, path) -> Path:
 
 
 def eval_history(run_dir) -> list[dict]:
-    """[{frames, seconds, success_rate, mean_arrival_time}] for every evaluation of a run."""
+    """[{frames, seconds, success_rate, mean_arrival_time}] for every evaluation of a run (timed arrival:
+    also window_rate)."""
     ea = _events(run_dir)
     tags = set(ea.Tags()["scalars"])
     if "eval/success_rate" not in tags:
         return []
     t0 = min(ea.Scalars(t)[0].wall_time for t in tags if ea.Scalars(t))
     arrival = {e.step: e.value for e in ea.Scalars("eval/mean_arrival_time")} if "eval/mean_arrival_time" in tags else {}
+    window = {e.step: e.value for e in ea.Scalars("eval/window_rate")} if "eval/window_rate" in tags else None
     return [{"frames": int(e.step), "seconds": e.wall_time - t0, "success_rate": e.value,
-             "mean_arrival_time": arrival.get(e.step, math.nan)} for e in ea.Scalars("eval/success_rate")]
+             "mean_arrival_time": arrival.get(e.step, math.nan),
+             **({} if window is None else {"window_rate": window.get(e.step, math.nan)})}
+            for e in ea.Scalars("eval/success_rate")]
 
 
 # panels of the learning curve: (title, [(tag, label)]) drawn when the run logged the tag
@@ -83,6 +87,8 @@ CURVE_PANELS = (
                 ("eval_target/return", "evaluation, target actor")]),
     ("mean arrival time / τ", [("eval/mean_arrival_time", "evaluation"),
                                ("eval_target/mean_arrival_time", "evaluation, target actor")]),
+    ("within [T_c, T_c + 1 τ]", [("eval/window_rate", "evaluation"),
+                                 ("eval_target/window_rate", "evaluation, target actor")]),
     ("loss", [("train/critic_loss", "critic"), ("train/bc_loss", "behaviour cloning")]),
     ("curriculum distance / a", [("train/curriculum_distance", "max start-target distance")]),
 )
@@ -241,9 +247,12 @@ def main(argv=None) -> int:
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print("| frames | wall-clock / min | eval success | mean arrival / τ |\n|---|---|---|---|")
+    timed = any("window_rate" in h for h in hist)
+    print("| frames | wall-clock / min | eval success | mean arrival / τ |" + (" in window |\n" if timed else "\n") +
+          "|---|---|---|---|" + ("---|" if timed else ""))
     for h in hist:
-        print(f"| {h['frames']} | {h['seconds'] / 60:.1f} | {h['success_rate']:.2f} | {h['mean_arrival_time']:.2f} |")
+        print(f"| {h['frames']} | {h['seconds'] / 60:.1f} | {h['success_rate']:.2f} | {h['mean_arrival_time']:.2f} |" +
+              (f" {h.get('window_rate', math.nan):.2f} |" if timed else ""))
     if a.first is not None:
         h = first_reaching(hist, a.first)
         print(f"\nfirst evaluation with success >= {a.first:.2f}: " +

@@ -32,6 +32,7 @@ from .factories import (
     make_actor_critic,
     make_collector,
     make_demo_policy,
+    make_labelled_policy,
     make_exploration_policy,
     make_loss,
     make_net_config,
@@ -113,11 +114,13 @@ class Trainer:
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
         self.replay = make_replay_buffer(cfg, self.device)
         self.demo_frames = int(cfg.collector.get("demo_frames", 0) or 0)
+        self.demo_label = bool(cfg.collector.get("demo_label", False))
         self.bc_weight = float(cfg.agent.get("bc_weight", 0.0) or 0.0)
-        if self.bc_weight > 0 and self.demo_frames == 0:  # (the ranges: config_rules.TRAIN_RULES)
-            raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0; "
-                              f"got {self.bc_weight} with {self.demo_frames} demo frames")
-        self.keys = replay_keys(self.net, demos=self.demo_frames > 0)
+        if self.bc_weight > 0 and self.demo_frames == 0 and not self.demo_label:  # (ranges: config_rules.TRAIN_RULES)
+            raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0 or "
+                              f"collector.demo_label=true; got {self.bc_weight} with {self.demo_frames} demo frames")
+        self.labelled = self.demo_frames > 0 or self.demo_label  # replay stores the demo flag and demo_action
+        self.keys = replay_keys(self.net, demos=self.labelled)
         self.her = make_relabeller(cfg, self.env)
         c = t.curriculum
         T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor]
@@ -129,13 +132,22 @@ class Trainer:
         self.best_arrival = float("inf")  # mean arrival time of the best evaluation (breaks success ties)
         self.best_return = -float("inf")  # mean return of the best evaluation (localization's criterion)
         self.best_actor = "online"  # which actor gave best.pt's evaluation (train.eval.target_actor)
+        self.best_window = -1.0  # window rate of the best evaluation (train.eval.criterion=window)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         self.interrupted = False  # set by request_stop (Ctrl-C, SIGTERM): run() stops after its batch
         e = t.eval
         eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
+        self.criterion = str(e.get("criterion", "success"))
+        if self.criterion == "window" and self.env.task.name != "timed_arrival":
+            raise ConfigError(f"train.eval.criterion: 'window' needs task=timed_arrival, got task={self.env.task.name}; "
+                              f"allowed here: success")
+        if e.get("min_distance") is not None and float(e.min_distance) < self.env.task.threshold:
+            raise ConfigError(f"train.eval.min_distance: must be >= the arrival threshold ({self.env.task.threshold}) "
+                              f"or null, got {e.min_distance}")
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
-                                     seed=int(e.seed)) if int(e.num_episodes) > 0 else None
+                                     seed=int(e.seed), min_distance=e.get("min_distance")
+                                     ) if int(e.num_episodes) > 0 else None
         # train.eval.target_actor: evaluate the loss's target actor too, in a copy of the actor module
         self.target_actor = (copy.deepcopy(self.actor) if self.eval_set is not None and e.get("target_actor")
                              else None)
@@ -154,7 +166,7 @@ class Trainer:
             "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
             "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
             "updates": self.updates, "best_success": self.best_success, "best_arrival": self.best_arrival,
-            "best_return": self.best_return, "best_actor": self.best_actor,
+            "best_return": self.best_return, "best_actor": self.best_actor, "best_window": self.best_window,
             "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
         if with_replay:
@@ -193,6 +205,7 @@ class Trainer:
         self.best_arrival = ck.get("best_arrival", float("inf"))
         self.best_return = ck.get("best_return", -float("inf"))
         self.best_actor = ck.get("best_actor", "online")
+        self.best_window = ck.get("best_window", -1.0)
         if "replay" in ck:
             self.replay.load_state_dict(ck["replay"])
         set_rng_state(ck["rng"], self.env)
@@ -281,7 +294,8 @@ class Trainer:
             remaining -= n_demo
         if remaining <= 0:
             return
-        collector = make_collector(cfg, self.train_env, self.explore, remaining, self.device)
+        policy = make_labelled_policy(cfg, self.env, self.explore) if self.demo_label else self.explore
+        collector = make_collector(cfg, self.train_env, policy, remaining, self.device)
         try:
             for batch in collector:
                 yield False, batch
@@ -319,9 +333,10 @@ class Trainer:
                 # demonstrations run at the curriculum's final distance (set in _batches) and do not advance it
                 dist = self.curriculum.final_distance if is_demo else self.curriculum.advance(ep["episodes"], self.env)
                 t0 = time.perf_counter()
-                if self.demo_frames > 0:
-                    batch.set("demo", torch.full((*batch.shape, 1), is_demo, dtype=torch.bool, device=batch.device))
-                    if not is_demo:
+                if self.labelled:  # BC targets: the demonstrator's frames, and with demo_label the policy's own
+                    has_label = is_demo or self.demo_label
+                    batch.set("demo", torch.full((*batch.shape, 1), has_label, dtype=torch.bool, device=batch.device))
+                    if not has_label:
                         batch.set("demo_action", torch.zeros_like(batch.get("action")))
                 flat = self.her(batch.select(*self.keys))
                 if flat.shape[0]:
@@ -368,6 +383,7 @@ class Trainer:
                             self.best_return = ev["return"]
                             self.best_arrival = _arrival(ev)
                             self.best_actor = which
+                            self.best_window = ev.get("window_rate", -1.0)
                             self.save("best.pt", with_replay=False)
                     next_eval += eval_every
                 self.history.append(rec)
@@ -427,9 +443,12 @@ class Trainer:
         """Evaluation `ev` beats `ref` if it succeeds more often, or as often and arrives sooner on
         average (success saturates early in free space; arrival time keeps improving).
         Localization (no termination) compares the return instead: steps spent within the
-        threshold, which rewards both a fast arrival and staying."""
+        threshold, which rewards both a fast arrival and staying. train.eval.criterion=window (timed
+        arrival) compares the fraction arriving within [T_c, T_c + 1 tau] first."""
         if not self.env.task.terminates_on_arrival:
             return ev["return"] > ref["return"]
+        if self.criterion == "window" and ev["window_rate"] != ref["window_rate"]:
+            return ev["window_rate"] > ref["window_rate"]
         if ev["success_rate"] != ref["success_rate"]:
             return ev["success_rate"] > ref["success_rate"]
         return _arrival(ev) < _arrival(ref)
@@ -437,7 +456,7 @@ class Trainer:
     def is_better(self, ev: dict) -> bool:
         """Whether evaluation `ev` beats the best so far (`beats`), i.e. replaces best.pt."""
         return self.beats(ev, {"success_rate": self.best_success, "return": self.best_return,
-                               "mean_arrival_time": self.best_arrival})
+                               "mean_arrival_time": self.best_arrival, "window_rate": self.best_window})
 
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
