@@ -19,7 +19,7 @@ V_MAX, T_C = 20.0, 0.1
 # loose floors (the shipped policies' paper-protocol figures are in docs/RESULTS.md)
 TRANSPORT_FLOOR = {"full_control": 0.75, "rotor": 0.7, "translator": 0.2}  # free space, v_max, 10 tau
 CHANNEL_ARRIVED_FLOOR = {"full_control": 0.5, "rotor": 0.5, "translator": 0.2}  # end of channel within 60 tau
-TIMED_ON_TIME_FLOOR, TIMED_EARLY_CEIL = {"full_control": 0.5, "rotor": 0.5, "translator": 0.3}, 0.2  # arrived at or after T_c within 30 tau; arrived early
+TIMED_ON_TIME_FLOOR, TIMED_EARLY_CEIL = {"full_control": 0.5, "rotor": 0.5, "translator": 0.8}, 0.2  # arrived at or after T_c within 30 tau; arrived early
 
 
 def _experiment(name):
