@@ -266,6 +266,7 @@ def test_best_checkpoint_rule_success_then_arrival_time():
     t = Trainer.__new__(Trainer)  # only the bookkeeping fields are needed
     t.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
     t.best_success, t.best_arrival, t.best_return = -1.0, float("inf"), -float("inf")
+    t.criterion, t.best_window = "success", -1.0
 
     def step(success, arrival):
         better = t.is_better({"success_rate": success, "mean_arrival_time": arrival})
@@ -286,3 +287,12 @@ def test_best_checkpoint_rule_success_then_arrival_time():
     t.best_return = 40.0
     assert not t.is_better({"success_rate": 1.0, "mean_arrival_time": 1.0, "return": 39.0})
     assert t.is_better({"success_rate": 0.0, "mean_arrival_time": 1.0, "return": 41.0})
+
+    # train.eval.criterion=window (timed arrival): the in-window fraction first, then success, then arrival
+    t.env.task.terminates_on_arrival = True
+    t.criterion = "window"
+    t.best_success, t.best_arrival, t.best_window = 0.99, 13.0, 0.12
+    assert not t.is_better({"success_rate": 1.0, "mean_arrival_time": 10.0, "window_rate": 0.11})
+    assert t.is_better({"success_rate": 0.9, "mean_arrival_time": 15.0, "window_rate": 0.13})
+    assert t.is_better({"success_rate": 1.0, "mean_arrival_time": 15.0, "window_rate": 0.12})  # tie: success
+    assert not t.is_better({"success_rate": 0.99, "mean_arrival_time": 14.0, "window_rate": 0.12})  # then arrival
