@@ -98,6 +98,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
 
     rule = Trainer.__new__(Trainer)
     rule.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
+    rule.criterion = "success"
     best, best_actor, best_frames = None, None, None
     for h in evals:
         ev = {k: h[f"eval/{k}"] for k in ("success_rate", "return", "mean_arrival_time")}
