@@ -22,6 +22,7 @@ import torch
 from omegaconf import OmegaConf
 
 from ..config_rules import TRAIN_RULES, check_config
+from ..envs.worlds import min_distance_or_threshold
 from ..factories import make_env
 from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
@@ -142,12 +143,9 @@ class Trainer:
         if self.criterion == "window" and self.env.task.name != "timed_arrival":
             raise ConfigError(f"train.eval.criterion: 'window' needs task=timed_arrival, got task={self.env.task.name}; "
                               f"allowed here: success")
-        if e.get("min_distance") is not None and float(e.min_distance) < self.env.task.threshold:
-            raise ConfigError(f"train.eval.min_distance: must be >= the arrival threshold ({self.env.task.threshold}) "
-                              f"or null, got {e.min_distance}")
+        eval_min = min_distance_or_threshold("train.eval.min_distance", e.get("min_distance"), self.env.task.threshold)
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
-                                     seed=int(e.seed), min_distance=e.get("min_distance")
-                                     ) if int(e.num_episodes) > 0 else None
+                                     seed=int(e.seed), min_distance=eval_min) if int(e.num_episodes) > 0 else None
         # train.eval.target_actor: evaluate the loss's target actor too, in a copy of the actor module
         self.target_actor = (copy.deepcopy(self.actor) if self.eval_set is not None and e.get("target_actor")
                              else None)

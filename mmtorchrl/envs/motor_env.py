@@ -28,7 +28,7 @@ from ..physics.motors import (
 from ..physics.obstacles import channel_step
 from ..physics.sensor import sensor_crop
 from .tasks import TaskSpec, goal_outcome
-from .worlds import make_obstacle_map, sample_start_goal, world_size
+from .worlds import make_obstacle_map, min_distance_or_threshold, sample_start_goal, world_size
 
 DEFAULT_MAX_STEPS = {"full_control": 100, "rotor": 100, "translator": 500}
 _UNSET = object()
@@ -148,13 +148,7 @@ class MotorEnv(EnvBase):
 
     @min_target_distance.setter
     def min_target_distance(self, value: float | None):
-        if value is None:
-            value = self.task.threshold
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-                and value >= self.task.threshold):
-            raise ConfigError(f"env.min_target_distance: must be a finite number >= the arrival threshold "
-                              f"({self.task.threshold}) or null, got {value!r}")
-        self._min_target_distance = float(value)
+        self._min_target_distance = min_distance_or_threshold("env.min_target_distance", value, self.task.threshold)
 
     @property
     def meta(self) -> dict:

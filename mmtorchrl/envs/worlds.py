@@ -28,6 +28,18 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
     return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
 
 
+def min_distance_or_threshold(field: str, value, threshold: float) -> float:
+    """A smallest start-target distance: None -> the arrival threshold; otherwise a finite number
+    >= it (a start inside the arrival circle would end its episode at once), else a one-line error."""
+    if value is None:
+        return float(threshold)
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and value >= threshold):
+        raise ConfigError(f"{field}: must be a finite number >= the arrival threshold ({threshold}) or null, "
+                          f"got {value!r}")
+    return float(value)
+
+
 def world_size(omap: ObstacleMap | None) -> float:
     """S_m of the curriculum (SPEC Eq. 8): 100a in free space, else the map's larger side."""
     return 100.0 if omap is None else float(max(omap.shape))
