@@ -89,8 +89,9 @@ class DemoActor(TensorDictModuleBase):
         return td
 
 
-def _demonstrator(cfg, env) -> DemoActor:
-    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.eval.baselines) as a DemoActor."""
+def make_demonstrator(cfg, env) -> DemoActor:
+    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.eval.baselines) as a
+    DemoActor. Build it once per run: `dp` solves its table here (seconds)."""
     from ..eval.baselines import BASELINE_KINDS, make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
@@ -101,19 +102,18 @@ def _demonstrator(cfg, env) -> DemoActor:
     return DemoActor(make_baseline(env, kind, **params), keys)
 
 
-def make_demo_policy(cfg, env, action_spec, device="cpu"):
-    """Baseline demonstrator (collector.demo_baseline: a kind of mmtorchrl.eval.baselines) + its own
-    OU noise at the fixed scale collector.demo_noise."""
+def make_demo_policy(cfg, demonstrator: DemoActor, action_spec, device="cpu"):
+    """The demonstrator (`make_demonstrator`) + its own OU noise at the fixed scale collector.demo_noise."""
     scale = float(cfg.collector.demo_noise)  # >= 0: config_rules.TRAIN_RULES
     ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
-    return TensorDictSequential(_demonstrator(cfg, env), ou)
+    return TensorDictSequential(demonstrator, ou)
 
 
-def make_labelled_policy(cfg, env, explore):
+def make_labelled_policy(demonstrator: DemoActor, explore):
     """collector.demo_label (DAgger-style): the exploration policy acts, and the demonstrator, run
     first on the same tensordict, labels each of the policy's own states with its clean action
     ("demo_action", the behaviour-cloning target); the policy then overwrites "action"."""
-    return TensorDictSequential(_demonstrator(cfg, env), explore)
+    return TensorDictSequential(demonstrator, explore)
 
 
 # ====================================================================

@@ -33,6 +33,7 @@ from .factories import (
     make_actor_critic,
     make_collector,
     make_demo_policy,
+    make_demonstrator,
     make_labelled_policy,
     make_exploration_policy,
     make_loss,
@@ -121,6 +122,7 @@ class Trainer:
             raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0 or "
                               f"collector.demo_label=true; got {self.bc_weight} with {self.demo_frames} demo frames")
         self.labelled = self.demo_frames > 0 or self.demo_label  # replay stores the demo flag and demo_action
+        self._demo_actor = None  # built on first use (_demonstrator)
         self.keys = replay_keys(self.net, demos=self.labelled)
         self.her = make_relabeller(cfg, self.env)
         c = t.curriculum
@@ -271,6 +273,13 @@ class Trainer:
         a = self.actor.module(*obs)
         return (a - batch.get("demo_action")[mask].to(a.dtype)).pow(2).sum(-1).mean()
 
+    def _demonstrator(self):
+        """The run's demonstrator, built on first use and shared by the demonstration frames and the
+        demo_label labelling (one DP table solve, not two)."""
+        if self._demo_actor is None:
+            self._demo_actor = make_demonstrator(self.cfg, self.env)
+        return self._demo_actor
+
     def _batches(self, remaining: int):
         """(is_demo, batch) pairs: first the demonstrator's frames still owed (collector.demo_frames,
         counted in self.frames, so a resume continues them), then the policy's."""
@@ -278,7 +287,7 @@ class Trainer:
         n_demo = max(0, min(self.demo_frames - self.frames, remaining))
         if n_demo > 0:  # at the curriculum's final distance, from the collector's first reset on
             self.env.max_target_distance = self.curriculum.final_distance
-            demo = make_demo_policy(cfg, self.env, self.train_env.action_spec, self.device)
+            demo = make_demo_policy(cfg, self._demonstrator(), self.train_env.action_spec, self.device)
             collector = make_collector(cfg, self.train_env, demo, n_demo, self.device)
             try:
                 for batch in collector:
@@ -292,7 +301,7 @@ class Trainer:
             remaining -= n_demo
         if remaining <= 0:
             return
-        policy = make_labelled_policy(cfg, self.env, self.explore) if self.demo_label else self.explore
+        policy = make_labelled_policy(self._demonstrator(), self.explore) if self.demo_label else self.explore
         collector = make_collector(cfg, self.train_env, policy, remaining, self.device)
         try:
             for batch in collector:
