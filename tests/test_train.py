@@ -224,7 +224,7 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
 
 def test_eval_window_rate_and_window_criterion(tmp_path):
     """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
-    within [T_c, T_c + 1 tau] (recomputed here from each episode's reward), train.eval.min_distance =
+    within [T_c, T_c + 1 tau] (checked against runs whose arrival times are known), train.eval.min_distance =
     max_distance puts every evaluation goal at that distance, and train.eval.criterion=window picks best.pt
     by it; the criterion outside timed arrival and a min_distance below the threshold are one-line errors."""
     from mmtorchrl.agents.evaluation import FixedEvalSet
