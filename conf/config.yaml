@@ -37,7 +37,9 @@ train:
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
     min_distance: null    # smallest start-target distance; null = the arrival threshold (= max_distance: one fixed distance)
     criterion: success    # best.pt: success (ties: faster mean arrival) | window (timed arrival: the fraction arriving
-                          # within [T_c, T_c + 1 tau], the protocol's in_window; ties: success, then arrival)
+                          # within [T_c, T_c + window], the protocol's in_window; ties: success, then arrival)
+    window: 1.0           # timed arrival: width of that window in tau (eval/window_rate); keep it equal to
+                          # evaluate.timed_arrival.window (conf/eval/evaluate/paper.yaml) to select for the protocol
     target_actor: false   # also evaluate the loss's target actor (eval_target/ in TensorBoard); best.pt = best of both
   logger:
     tensorboard: true     # TensorBoard event files in <run dir>/tb (train/, eval/, time/, hparams, policy map)

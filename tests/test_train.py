@@ -224,7 +224,7 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
 
 def test_eval_window_rate_and_window_criterion(tmp_path):
     """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
-    within [T_c, T_c + 1 tau] (checked against runs whose arrival times are known), train.eval.min_distance =
+    within [T_c, T_c + train.eval.window] (checked against runs whose arrival times are known), train.eval.min_distance =
     max_distance puts every evaluation goal at that distance, and train.eval.criterion=window picks best.pt
     by it; the criterion outside timed arrival and a min_distance below the threshold are one-line errors."""
     from mmtorchrl.agents.evaluation import FixedEvalSet
@@ -245,9 +245,10 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
     # second late (a success, not in the window); with T_c = 0.3 the first is early (neither)
     import mmtorchrl
 
-    def run(T_c, dist):
+    def run(T_c, dist, window=1.0):
         c = _cfg("task=timed_arrival", f"task.T_c={T_c}", "env.brownian=false")
-        es = FixedEvalSet(lambda **kw: mmtorchrl.make_env(c, **kw), 4, dist, min_distance=dist, max_steps=30)
+        es = FixedEvalSet(lambda **kw: mmtorchrl.make_env(c, **kw), 4, dist, min_distance=dist, max_steps=30,
+                          window=window)
         rel = es.goal - es.pose[:, :2]
         es.pose[:, 2] = torch.atan2(rel[:, 1], rel[:, 0])  # face the goal
         go = lambda td: td.set("action", torch.tensor([[0.0, 1.0]]).expand(td.batch_size[0], 2).clone())  # noqa: E731
@@ -257,6 +258,12 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
     assert run(0.1, 3.5) == (1.0, 1.0)
     assert run(0.1, 30.0) == (1.0, 0.0)
     assert run(0.3, 3.5) == (0.0, 0.0)
+    assert run(0.1, 30.0, window=1.5) == (1.0, 1.0)  # arrival at 1.5 tau is inside [0.1, 1.6]
+    # train.eval.window reaches the evaluation set; a width <= 0 or not a number is a one-line error
+    assert Trainer(_cfg("task=timed_arrival", "train.eval.window=1.5"), run_dir=tmp_path / "w").eval_set.window == 1.5
+    for bad in ("0", "-1", "wide"):
+        with pytest.raises(ConfigError, match="train.eval.window"):
+            Trainer(_cfg("task=timed_arrival", f"train.eval.window={bad}"), run_dir=tmp_path / "w2")
     with pytest.raises(ConfigError, match="train.eval.criterion"):
         Trainer(_cfg("train.eval.criterion=window"), run_dir=tmp_path / "b")
     with pytest.raises(ConfigError, match="train.eval.min_distance"):

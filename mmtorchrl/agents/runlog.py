@@ -87,8 +87,8 @@ CURVE_PANELS = (
                 ("eval_target/return", "evaluation, target actor")]),
     ("mean arrival time / τ", [("eval/mean_arrival_time", "evaluation"),
                                ("eval_target/mean_arrival_time", "evaluation, target actor")]),
-    ("within [T_c, T_c + 1 τ]", [("eval/window_rate", "evaluation"),
-                                 ("eval_target/window_rate", "evaluation, target actor")]),
+    ("within [T_c, T_c + train.eval.window]", [("eval/window_rate", "evaluation"),
+                                               ("eval_target/window_rate", "evaluation, target actor")]),
     ("loss", [("train/critic_loss", "critic"), ("train/bc_loss", "behaviour cloning")]),
     ("curriculum distance / a", [("train/curriculum_distance", "max start-target distance")]),
 )
