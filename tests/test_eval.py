@@ -216,3 +216,33 @@ def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
     assert "early 10.0 [" in rows[3] and "median 5.50" in rows[3]
     with pytest.raises(SystemExit):
         table.main([str(tmp_path / "nothing_here")])
+
+
+def test_channel_period_time_per_column(all_run):
+    """PeriodOccupancy counts each motor in the pixel its centre is nearest to, modulo the period (x clamped
+    into the channel); in the channels protocol the time per column of each world sums to the time per period,
+    period / (transport speed), the same runs' fig5e figure."""
+    import csv
+
+    from tensordict import TensorDict
+
+    from mmtorchrl.eval.protocols import PeriodOccupancy
+
+    occ = PeriodOccupancy(5, 4)
+    pose = torch.tensor([[1.4, 0.2, 0.0], [1.6, 3.6, 1.0], [-3.0, -0.6, 0.0], [9.0, 9.4, 0.0]])
+    occ(0, TensorDict(pose=pose, batch_size=[4]))
+    expected = torch.zeros(5, 4, dtype=torch.float64)
+    expected[1, 0] = expected[2, 0] = expected[0, 3] = expected[4, 1] = 1.0  # 3.6 -> 4 = column 0; -0.6 -> -1 = 3
+    assert torch.equal(occ.counts, expected)
+    # 4 motor-steps of t_c = 0.1 tau while the motors travelled 8a in all (2 periods): 0.2 tau per period
+    torch.testing.assert_close(occ.time_per_column(0.1, 8.0), torch.tensor([0.1, 0.05, 0.0, 0.05], dtype=torch.float64))
+
+    out, _ = all_run
+    figs = json.loads((out / "channels" / "results.json").read_text())["figures"]
+    rows = list(csv.DictReader(open(out / "channels" / "channel_period.csv")))
+    assert (out / "channels" / "fig5g_channel_period.png").exists()
+    for world, period in (("square_channel", 32), ("cross_channel", 36)):
+        for label, s in figs[f"fig5e_transport_{world}"].items():
+            t = [float(r["tau_per_period"]) for r in rows if r["policy"] == label and r["world"] == world]
+            assert len(t) == period and min(t) >= 0.0
+            assert sum(t) == pytest.approx(period / (s["mean"] * 20.0), rel=1e-4)

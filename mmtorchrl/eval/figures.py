@@ -284,6 +284,52 @@ def channel_transport(curves_by_world, path, writer=None):
     return save(fig, path, writer, "fig5e_channel_transport")
 
 
+def channel_period(periods_by_world, path, writer=None):
+    """(Not a paper figure) where the time goes in one period of each unbounded channel, from the
+    transport runs: left, tau spent per column (y mod period) per period travelled, one line per
+    policy, over the fraction of the column that is obstacle (grey); right, one occupancy image per
+    policy (log of the control steps spent per pixel) over the period's obstacles."""
+    plt = _plt()
+    worlds = [w for w, v in periods_by_world.items() if v]
+    k = max(len(periods_by_world[w]) for w in worlds)
+    fig, axes = plt.subplots(len(worlds), 1 + k, figsize=(2.0 * (2 + k), 2.4 * len(worlds)), squeeze=False,
+                             gridspec_kw={"width_ratios": [2.0] + [1.0] * k})
+    for r, w in enumerate(worlds):
+        ax = axes[r, 0]
+        entries = periods_by_world[w]
+        omap = _np(entries[0][3])
+        cols = np.arange(omap.shape[1])
+        blocked = omap.mean(0)
+        ax2 = ax.twinx()
+        ax2.bar(cols, blocked, width=1.0, color="0.88", zorder=0)
+        ax2.set_ylim(0, 1)
+        ax2.set_yticks([])
+        ax.set_zorder(ax2.get_zorder() + 1)
+        ax.patch.set_visible(False)
+        cs = colors(len(entries))
+        for (label, per_col, _, _), c in zip(entries, cs):
+            t = _np(per_col)
+            ax.plot(cols, t, lw=1.2, color=c, label=f"{label}: {t.sum():.2f} τ")
+        ax.set_xlabel("column y mod period / a")
+        ax.set_ylabel("τ per period travelled")
+        ax.set_title(f"unbounded {w.replace('_', ' ')}", fontsize=8)
+        ax.legend(fontsize=6)
+        for c, (label, _, counts, omap_t) in enumerate(entries):
+            a = axes[r, 1 + c]
+            m = _np(counts)
+            img = np.ma.masked_where(m <= 0, np.log10(np.maximum(m, 1e-9)))
+            draw_world(a, omap_t)
+            a.imshow(img, cmap="viridis", origin="lower", interpolation="nearest",
+                     extent=[-0.5, m.shape[1] - 0.5, -0.5, m.shape[0] - 0.5])
+            a.set_title(label, fontsize=6)
+            a.set_xticks([])
+            a.set_yticks([])
+        for a in axes[r, 1 + len(entries):]:
+            a.set_visible(False)
+    fig.tight_layout()
+    return save(fig, path, writer, "fig5g_channel_period")
+
+
 def _hist(ax, x, bins, lo, hi, color, label):
     x = _np(x)
     x = x[np.isfinite(x)]

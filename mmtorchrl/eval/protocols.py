@@ -186,6 +186,27 @@ def rollout(env, policy, td, steps: int, record_every: int | None = 1, stop_on_a
     return out
 
 
+class PeriodOccupancy:
+    """Where in one period of a periodic channel the motors spend their time: control steps per
+    cell (x row, y column mod period), accumulated at every step of a rollout (pass it as on_step).
+    A cell is the pixel the motor's centre is nearest to (pixel (i, j) is centred at (x, y) = (i, j))."""
+
+    def __init__(self, width: int, period: int, device="cpu"):
+        self.width, self.period = int(width), int(period)
+        self.counts = torch.zeros(self.width, self.period, dtype=torch.float64, device=device)
+
+    def __call__(self, k, td, d=None):
+        p = td.get("pose")
+        i = torch.floor(p[:, 0] + 0.5).long().clamp(0, self.width - 1)
+        j = torch.remainder(torch.floor(p[:, 1] + 0.5).long(), self.period)
+        self.counts.index_put_((i, j), torch.ones_like(p[:, 0], dtype=torch.float64), accumulate=True)
+
+    def time_per_column(self, t_c: float, distance: float) -> torch.Tensor:
+        """(period,) tau spent in each column per period travelled, given the total distance travelled
+        along y by all motors: its sum is the time per period, period / (mean speed along y)."""
+        return (self.counts.sum(0) * float(t_c) / (float(distance) / self.period)).cpu()
+
+
 def steps_for(duration: float, t_c: float = 0.1) -> int:
     return max(1, int(round(float(duration) / t_c)))
 
@@ -380,13 +401,14 @@ def localization(entries, cfg, st: Settings, out: str, writer=None) -> dict:
 def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     """Fig. 5: trajectories in the finite square and cross channels (a-d), transport in the
     unbounded (periodic) channels (e), first-passage times (14,5,0) -> end of channel (f)."""
-    res, rows, fp_rows = {}, [], []
+    res, rows, fp_rows, period_rows = {}, [], [], []
     worlds = list(cfg.worlds)
     unknown = [w for w in worlds if w not in CHANNEL_GOALS]
     if unknown or not worlds:
         raise ConfigError(f"evaluate.channels.worlds: {unknown or worlds}; allowed: {', '.join(CHANNEL_GOALS)}")
     start = torch.tensor([list(cfg.start)], dtype=torch.float32)
     traj_panels, curves, hists = [], {w: [] for w in worlds}, []
+    periods = {w: [] for w in worlds}  # (label, time per column, occupancy) in one period of the unbounded channel
     for e in entries:
         per_world = {}
         for world in worlds:
@@ -412,9 +434,13 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             env = make_env_for(e, st, n, world=world, periodic=True, seed_offset=30 + wi)
             far = torch.tensor([[start[0, 0], start[0, 1] + float(cfg.transport_goal_distance)]])
             td = start_state(env, start, far.to(env.device))
+            occ = PeriodOccupancy(*env.obstacle_map.shape, device=env.device)
             r = rollout(env, e.make(env), td, steps_for(cfg.transport_duration), record_every=int(cfg.record_every),
-                        desc=f"channel transport {e.label} {world}", progress=st.progress)
+                        desc=f"channel transport {e.label} {world}", progress=st.progress, on_step=occ)
             along = r["poses"][:, :, 1] - start[0, 1]
+            per_col = occ.time_per_column(env.params.t_c, float(along[-1].sum()))
+            periods[world].append((e.label, per_col, occ.counts.cpu(), env.obstacle_map.cpu()))
+            period_rows += [[e.label, world, c, _f(t)] for c, t in enumerate(per_col)]
             T = r["times"][-1].item()
             res.setdefault(f"fig5e_transport_{world}", {})[e.label] = summary(along[-1] / (T * env.params.v_max),
                                                                                unit="v_max")
@@ -424,10 +450,12 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     write_csv(os.path.join(out, "channel_transport.csv"), ["policy", "world", "time_tau", "mean_distance_a", "std_a"],
               rows)
     write_csv(os.path.join(out, "first_passage.csv"), ["policy", "world", "run", "first_passage_tau"], fp_rows)
+    write_csv(os.path.join(out, "channel_period.csv"), ["policy", "world", "column", "tau_per_period"], period_rows)
     figures.channel_trajectories(traj_panels, worlds, os.path.join(out, "fig5ad_channel_trajectories.png"), writer)
     figures.channel_transport(curves, os.path.join(out, "fig5e_channel_transport.png"), writer)
     figures.first_passage(hists, worlds, os.path.join(out, "fig5f_first_passage.png"), writer,
                           bins=int(cfg.bins))
+    figures.channel_period(periods, os.path.join(out, "fig5g_channel_period.png"), writer)
     return res
 
 
