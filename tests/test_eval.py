@@ -218,7 +218,7 @@ def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
         table.main([str(tmp_path / "nothing_here")])
 
 
-def test_channel_period_time_per_column(all_run):
+def test_channel_period_time_per_column(all_run, capsys):
     """PeriodOccupancy counts each motor in the pixel its centre is nearest to, modulo the period (x clamped
     into the channel); in the channels protocol the time per column of each world sums to the time per period,
     period / (transport speed), the same runs' fig5e figure."""
@@ -246,3 +246,14 @@ def test_channel_period_time_per_column(all_run):
             t = [float(r["tau_per_period"]) for r in rows if r["policy"] == label and r["world"] == world]
             assert len(t) == period and min(t) >= 0.0
             assert sum(t) == pytest.approx(period / (s["mean"] * 20.0), rel=1e-4)
+    # python -m mmtorchrl.eval.table <dir> --period: one row per column and a sum row per world
+    from mmtorchrl.eval import table
+
+    assert table.main([str(out / "channels"), "--period"]) == 0
+    printed = capsys.readouterr().out
+    assert "square_channel: tau per column" in printed and "cross_channel: tau per column" in printed
+    sums = [line for line in printed.splitlines() if line.startswith("| per period |")]
+    assert len(sums) == 2
+    first = rows[0]["policy"]
+    expect = sum(float(r["tau_per_period"]) for r in rows if r["policy"] == first and r["world"] == "square_channel")
+    assert sums[0].split("|")[2].strip() == f"{expect:.3f}"

@@ -286,8 +286,8 @@ def channel_transport(curves_by_world, path, writer=None):
 
 def channel_period(periods_by_world, path, writer=None):
     """(Not a paper figure) where the time goes in one period of each unbounded channel, from the
-    transport runs: left, tau spent per column (y mod period) per period travelled, one line per
-    policy, over the fraction of the column that is obstacle (grey); right, one occupancy image per
+    transport runs: left, tau spent per column (y mod period) per period travelled (log scale), one
+    line per policy (the legend gives its sum, the time per period), over the fraction of the column that is obstacle (grey); right, one occupancy image per
     policy (log of the control steps spent per pixel) over the period's obstacles."""
     plt = _plt()
     worlds = [w for w, v in periods_by_world.items() if v]
@@ -312,6 +312,7 @@ def channel_period(periods_by_world, path, writer=None):
             ax.plot(cols, t, lw=1.2, color=c, label=f"{label}: {t.sum():.2f} τ")
         ax.set_xlabel("column y mod period / a")
         ax.set_ylabel("τ per period travelled")
+        ax.set_yscale("log")  # a slow motor (the translator) would flatten the others on a linear scale
         ax.set_title(f"unbounded {w.replace('_', ' ')}", fontsize=8)
         ax.legend(fontsize=6)
         for c, (label, _, counts, omap_t) in enumerate(entries):

@@ -2,6 +2,7 @@
 
     python -m mmtorchrl.eval.table outputs/evaluate/<run>            # every experiment of a run
     python -m mmtorchrl.eval.table outputs/evaluate/<run>/free_space/results.json
+    python -m mmtorchrl.eval.table outputs/evaluate/<run> --period   # + channels: tau per column of a period
 
 One row per figure and policy: n (and how many runs never arrived), mean [95% CI] and, where the
 figure has them, its extras (lambda of Fig. 4c, early / on-time / arrived fractions of Fig. 6d).
@@ -10,6 +11,7 @@ docs/RESULTS.md is built from this output.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import sys
 from pathlib import Path
@@ -58,9 +60,31 @@ def result_files(path: Path) -> list[Path]:
     return files
 
 
+def period_tables(csv_path: Path) -> str:
+    """Markdown, one table per world of channel_period.csv (the channels protocol): a row per column of
+    the period (y mod period), a column per policy, tau spent there per period travelled; last row the sum."""
+    data = {}
+    with open(csv_path, newline="") as f:
+        for r in csv.DictReader(f):
+            data.setdefault(r["world"], {}).setdefault(r["policy"], {})[int(r["column"])] = float(r["tau_per_period"])
+    out = []
+    for world, per_policy in data.items():
+        labels = list(per_policy)
+        cols = sorted(next(iter(per_policy.values())))
+        out.append(f"\n{world}: tau per column (y mod period) per period travelled\n")
+        out.append("| column | " + " | ".join(labels) + " |")
+        out.append("|---|" + "---|" * len(labels))
+        out += [f"| {c} | " + " | ".join(f"{per_policy[lb].get(c, float('nan')):.3f}" for lb in labels) + " |"
+                for c in cols]
+        out.append("| per period | " + " | ".join(f"{sum(per_policy[lb].values()):.3f}" for lb in labels) + " |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="Markdown tables of evaluate.py results")
     ap.add_argument("paths", nargs="+", type=Path, help="evaluate run dirs or results.json files")
+    ap.add_argument("--period", action="store_true",
+                    help="also print the channels protocol's channel_period.csv (tau per column of a period)")
     a = ap.parse_args(argv)
     for p in a.paths:
         for f in result_files(p):
@@ -70,6 +94,8 @@ def main(argv=None) -> int:
             print("|---|---|---|---|---|")
             for r in rows(res):
                 print("| " + " | ".join(r) + " |")
+            if a.period and (f.parent / "channel_period.csv").exists():
+                print(period_tables(f.parent / "channel_period.csv"))
     return 0
 
 
