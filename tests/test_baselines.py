@@ -145,3 +145,23 @@ def test_parse_baseline_names():
         make_baseline(env, "planner")  # free space has no map
     with pytest.raises(ConfigError):
         make_baseline(env, turn_gian=1.0)
+
+
+def test_pose_grid_reads_the_position_rounded_to_the_grid():
+    """baseline.pose_grid = g: the baseline acts on its position rounded to a multiple of g (1 = the sensor's
+    1a pixel), its heading exact; 0 (default) reads the exact pose; a negative or non-numeric grid is a one-line
+    error."""
+    env = _env("full_control", 3, world="cross_channel")
+    pose = torch.tensor([[14.3, 14.4, 0.3], [12.6, 15.8, 1.2], [20.5, 16.2, -0.7]])  # free columns 12-19
+    goal = torch.tensor([14.0, 115.0])
+    exact, coarse = make_baseline(env), make_baseline(env, pose_grid=1.0)
+    a_coarse = coarse(start_state(env, pose, goal))["action"]
+    rounded = torch.cat([torch.round(pose[:, :2]), pose[:, 2:]], -1)
+    assert torch.equal(a_coarse, exact(start_state(env, rounded, goal))["action"])
+    assert not torch.equal(a_coarse, exact(start_state(env, pose, goal))["action"])
+    half = make_baseline(env, pose_grid=0.5)(start_state(env, pose, goal))["action"]
+    rounded = torch.cat([torch.round(pose[:, :2] * 2) / 2, pose[:, 2:]], -1)
+    assert torch.equal(half, exact(start_state(env, rounded, goal))["action"])
+    for bad in (-1.0, "fine"):
+        with pytest.raises(ConfigError, match="baseline.pose_grid"):
+            make_baseline(env, pose_grid=bad)

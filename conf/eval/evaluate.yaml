@@ -32,6 +32,7 @@ baseline:               # BaselineParams for every baseline; null = the tuned de
   d_hold: null          # timed full-control/translator: wait this far from the target (3.5 a)
   loiter_margin: null   # timed rotor: keep >= 1 + R + margin from the target while waiting (2.0 a)
   translator_rule: null # translator in a map: descent (tries v' through one noise-free step, keeps the best for the planner's distance to go) | cone
+  pose_grid: null       # > 0: the baseline reads its position rounded to this grid in a (1 = the sensor's 1a pixel); 0: exact (0.0)
 dp:                     # baseline:dp table (mmtorchrl.eval.dp.DPSettings); null = the task's default
   objective: null       # auto (timed in timed_arrival, else arrive) | arrive | stay (sigma, e.g. for localization)
   half_width: null      # grid of motor-frame targets +-h a (30 timed, 14 otherwise)

@@ -53,8 +53,12 @@ class BaselineParams:
     d_hold: float = 3.5  # timed full_control / translator: wait at this distance from the target
     loiter_margin: float = 2.0  # timed rotor: keep >= 1 + R + margin from the target while waiting
     translator_rule: str = "descent"  # translator in a map: "descent" (below) or "cone" at the planner's waypoint
+    pose_grid: float = 0.0  # > 0: the baseline reads its position rounded to this grid (1 = the sensor's pixel); 0: exact
 
     def __post_init__(self):
+        if isinstance(self.pose_grid, bool) or not isinstance(self.pose_grid, (int, float)) or not self.pose_grid >= 0:
+            raise ConfigError(f"baseline.pose_grid: {self.pose_grid!r}; allowed: 0 (exact position) or a grid "
+                              f"spacing in a > 0 (1 = the sensor's pixel)")
         if self.translator_rule not in TRANSLATOR_RULES:
             raise ConfigError(f"baseline.translator_rule: unknown {self.translator_rule!r}; allowed: "
                               f"{', '.join(TRANSLATOR_RULES)}")
@@ -280,6 +284,9 @@ class BaselinePolicy(torch.nn.Module):
 
     def forward(self, td):
         pose, goal = td.get("pose"), td.get("desired_goal")
+        if self.params.pose_grid > 0:  # only the position it reads: the motor moves from its exact pose
+            g = float(self.params.pose_grid)
+            pose = torch.cat([torch.round(pose[:, :2] / g) * g, pose[:, 2:]], dim=-1)
         if self.planner is not None:
             aim, to_go = self.planner.waypoints(pose[:, :2], goal)
         else:
