@@ -18,3 +18,5 @@ collector:
   total_frames: 400000
   demo_frames: 200000   # first 200k frames by the geodesic planner (+ OU noise 0.1); with 100k and bc_weight 5:
   demo_noise: 0.1       # square transport 0.576 vs 0.563 v_max without, first passage 8.52 vs 8.90 tau (seed 1: 0.629, 8.05; docs/RESULTS.md)
+  demo_label: true      # then the planner labels the policy's own states (DAgger-style BC), since session 16: validation
+                        # square transport 0.655 vs 0.593 v_max without, first passage 7.91 vs 8.51 tau (docs/RESULTS.md#channels-fig-5)
