@@ -236,6 +236,7 @@ def test_channel_period_time_per_column(all_run, capsys):
     assert torch.equal(occ.counts, expected)
     # 4 motor-steps of t_c = 0.1 tau while the motors travelled 8a in all (2 periods): 0.2 tau per period
     torch.testing.assert_close(occ.time_per_column(0.1, 8.0), torch.tensor([0.1, 0.05, 0.0, 0.05], dtype=torch.float64))
+    assert torch.isnan(occ.time_per_column(0.1, 0.0)).all()  # no net progress: no period to divide by
 
     out, _ = all_run
     figs = json.loads((out / "channels" / "results.json").read_text())["figures"]

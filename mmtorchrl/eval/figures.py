@@ -287,8 +287,9 @@ def channel_transport(curves_by_world, path, writer=None):
 def channel_period(periods_by_world, path, writer=None):
     """(Not a paper figure) where the time goes in one period of each unbounded channel, from the
     transport runs: left, tau spent per column (y mod period) per period travelled (log scale), one
-    line per policy (the legend gives its sum, the time per period), over the fraction of the column that is obstacle (grey); right, one occupancy image per
-    policy (log of the control steps spent per pixel) over the period's obstacles."""
+    line per policy (the legend gives its sum, the time per period), over the fraction of the column
+    that is obstacle (grey); right, one occupancy image per policy (log of the control steps spent
+    per pixel) over the period's obstacles. periods_by_world: {world: [(label, per_col, counts, map)]}."""
     plt = _plt()
     worlds = [w for w, v in periods_by_world.items() if v]
     k = max(len(periods_by_world[w]) for w in worlds)

@@ -203,7 +203,10 @@ class PeriodOccupancy:
 
     def time_per_column(self, t_c: float, distance: float) -> torch.Tensor:
         """(period,) tau spent in each column per period travelled, given the total distance travelled
-        along y by all motors: its sum is the time per period, period / (mean speed along y)."""
+        along y by all motors: its sum is the time per period, period / (mean speed along y). NaN where
+        the motors made no net progress (no period travelled)."""
+        if not float(distance) > 0:
+            return torch.full((self.period,), float("nan"), dtype=torch.float64)
         return (self.counts.sum(0) * float(t_c) / (float(distance) / self.period)).cpu()
 
 
@@ -408,7 +411,7 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         raise ConfigError(f"evaluate.channels.worlds: {unknown or worlds}; allowed: {', '.join(CHANNEL_GOALS)}")
     start = torch.tensor([list(cfg.start)], dtype=torch.float32)
     traj_panels, curves, hists = [], {w: [] for w in worlds}, []
-    periods = {w: [] for w in worlds}  # (label, time per column, occupancy) in one period of the unbounded channel
+    periods = {w: [] for w in worlds}  # (label, time per column, occupancy, map) of one period of the unbounded channel
     for e in entries:
         per_world = {}
         for world in worlds:
