@@ -146,13 +146,9 @@ class Trainer:
             raise ConfigError(f"train.eval.criterion: 'window' needs task=timed_arrival, got task={self.env.task.name}; "
                               f"allowed here: success")
         eval_min = min_distance_or_threshold("train.eval.min_distance", e.get("min_distance"), self.env.task.threshold)
-        window = e.get("window", 1.0)
-        if isinstance(window, bool) or not isinstance(window, (int, float)) or not window > 0:
-            raise ConfigError(f"train.eval.window: {window!r}; allowed: a width in tau > 0 (timed arrival's "
-                              f"window [T_c, T_c + window], as evaluate.timed_arrival.window)")
         self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
                                      seed=int(e.seed), min_distance=eval_min,
-                                     window=float(window)) if int(e.num_episodes) > 0 else None
+                                     window=float(e.get("window", 1.0))) if int(e.num_episodes) > 0 else None
         # train.eval.target_actor: evaluate the loss's target actor too, in a copy of the actor module
         self.target_actor = (copy.deepcopy(self.actor) if self.eval_set is not None and e.get("target_actor")
                              else None)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 
 import torch
 
+from ..config_rules import check_value
 from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
@@ -56,9 +57,7 @@ class BaselineParams:
     pose_grid: float = 0.0  # > 0: the baseline reads its position rounded to this grid (1 = the sensor's pixel); 0: exact
 
     def __post_init__(self):
-        if isinstance(self.pose_grid, bool) or not isinstance(self.pose_grid, (int, float)) or not self.pose_grid >= 0:
-            raise ConfigError(f"baseline.pose_grid: {self.pose_grid!r}; allowed: 0 (exact position) or a grid "
-                              f"spacing in a > 0 (1 = the sensor's pixel)")
+        check_value("baseline.pose_grid", self.pose_grid, ">=0")  # 0: exact; a grid spacing in a (1 = a pixel)
         if self.translator_rule not in TRANSLATOR_RULES:
             raise ConfigError(f"baseline.translator_rule: unknown {self.translator_rule!r}; allowed: "
                               f"{', '.join(TRANSLATOR_RULES)}")

@@ -284,12 +284,13 @@ def channel_transport(curves_by_world, path, writer=None):
     return save(fig, path, writer, "fig5e_channel_transport")
 
 
-def channel_period(periods_by_world, path, writer=None):
+def channel_period(periods_by_world, maps, path, writer=None):
     """(Not a paper figure) where the time goes in one period of each unbounded channel, from the
     transport runs: left, tau spent per column (y mod period) per period travelled (log scale), one
     line per policy (the legend gives its sum, the time per period), over the fraction of the column
     that is obstacle (grey); right, one occupancy image per policy (log of the control steps spent
-    per pixel) over the period's obstacles. periods_by_world: {world: [(label, per_col, counts, map)]}."""
+    per pixel) over the period's obstacles. periods_by_world: {world: [(label, per_col, counts)]};
+    maps: {world: the obstacle map of one period}."""
     plt = _plt()
     worlds = [w for w, v in periods_by_world.items() if v]
     k = max(len(periods_by_world[w]) for w in worlds)
@@ -298,7 +299,7 @@ def channel_period(periods_by_world, path, writer=None):
     for r, w in enumerate(worlds):
         ax = axes[r, 0]
         entries = periods_by_world[w]
-        omap = _np(entries[0][3])
+        omap = _np(maps[w])
         cols = np.arange(omap.shape[1])
         blocked = omap.mean(0)
         ax2 = ax.twinx()
@@ -308,7 +309,7 @@ def channel_period(periods_by_world, path, writer=None):
         ax.set_zorder(ax2.get_zorder() + 1)
         ax.patch.set_visible(False)
         cs = colors(len(entries))
-        for (label, per_col, _, _), c in zip(entries, cs):
+        for (label, per_col, _), c in zip(entries, cs):
             t = _np(per_col)
             ax.plot(cols, t, lw=1.2, color=c, label=f"{label}: {t.sum():.2f} τ")
         ax.set_xlabel("column y mod period / a")
@@ -316,11 +317,11 @@ def channel_period(periods_by_world, path, writer=None):
         ax.set_yscale("log")  # a slow motor (the translator) would flatten the others on a linear scale
         ax.set_title(f"unbounded {w.replace('_', ' ')}", fontsize=8)
         ax.legend(fontsize=6)
-        for c, (label, _, counts, omap_t) in enumerate(entries):
+        for c, (label, _, counts) in enumerate(entries):
             a = axes[r, 1 + c]
             m = _np(counts)
             img = np.ma.masked_where(m <= 0, np.log10(np.maximum(m, 1e-9)))
-            draw_world(a, omap_t)
+            draw_world(a, maps[w])
             a.imshow(img, cmap="viridis", origin="lower", interpolation="nearest",
                      extent=[-0.5, m.shape[1] - 0.5, -0.5, m.shape[0] - 0.5])
             a.set_title(label, fontsize=6)

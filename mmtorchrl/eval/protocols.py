@@ -411,7 +411,8 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         raise ConfigError(f"evaluate.channels.worlds: {unknown or worlds}; allowed: {', '.join(CHANNEL_GOALS)}")
     start = torch.tensor([list(cfg.start)], dtype=torch.float32)
     traj_panels, curves, hists = [], {w: [] for w in worlds}, []
-    periods = {w: [] for w in worlds}  # (label, time per column, occupancy, map) of one period of the unbounded channel
+    periods = {w: [] for w in worlds}  # (label, time per column, occupancy) in one period of the unbounded channel
+    period_maps = {}  # world -> the obstacle map of that period
     for e in entries:
         per_world = {}
         for world in worlds:
@@ -442,7 +443,8 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
                         desc=f"channel transport {e.label} {world}", progress=st.progress, on_step=occ)
             along = r["poses"][:, :, 1] - start[0, 1]
             per_col = occ.time_per_column(env.params.t_c, float(along[-1].sum()))
-            periods[world].append((e.label, per_col, occ.counts.cpu(), env.obstacle_map.cpu()))
+            periods[world].append((e.label, per_col, occ.counts.cpu()))
+            period_maps[world] = env.obstacle_map.cpu()
             period_rows += [[e.label, world, c, _f(t)] for c, t in enumerate(per_col)]
             T = r["times"][-1].item()
             res.setdefault(f"fig5e_transport_{world}", {})[e.label] = summary(along[-1] / (T * env.params.v_max),
@@ -458,7 +460,7 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     figures.channel_transport(curves, os.path.join(out, "fig5e_channel_transport.png"), writer)
     figures.first_passage(hists, worlds, os.path.join(out, "fig5f_first_passage.png"), writer,
                           bins=int(cfg.bins))
-    figures.channel_period(periods, os.path.join(out, "fig5g_channel_period.png"), writer)
+    figures.channel_period(periods, period_maps, os.path.join(out, "fig5g_channel_period.png"), writer)
     return res
 
 
