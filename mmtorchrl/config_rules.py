@@ -46,7 +46,7 @@ TRAIN_RULES = {
     "collector.init_random_frames": "int>=0", "collector.demo_frames": "int>=0", "collector.demo_noise": ">=0",
     "collector.demo_label": "bool",
     "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",
-    "replay.max_carry": "int>=1",
+    "replay.max_carry": "int>=1", "replay.bc_capacity": "int>=0",
     "train.threads": "int>=1|null",
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",

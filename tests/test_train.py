@@ -222,6 +222,57 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
     assert any("bc_loss" in h for h in tr2.history)
 
 
+def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
+    """replay.bc_capacity > 0: behaviour cloning samples its own uniform batch from a buffer of exactly the
+    labelled real transitions (demonstrations, then with demo_label the policy's own states; no hindsight
+    copies), each with the demonstrator's clean action; last.pt carries it and a resume restores it; without
+    agent.bc_weight the buffer is a one-line error."""
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import make_baseline
+    from mmtorchrl.physics.motors import ConfigError
+
+    over = ("collector.demo_frames=64", "collector.demo_noise=0.3", "agent.bc_weight=1.0", "replay.bc_capacity=1000")
+    tr = Trainer(_cfg(*over), run_dir=tmp_path)
+    tr.run()
+    assert len(tr.bc_replay) == 64  # the demonstrator's frames only: the policy's frames carry no label
+    own = tr.bc_replay[:]
+    assert set(own.exclude("index").keys()) == set(tr.net.in_keys) | {"demo_action"}
+    # the replay's real demonstration transitions are among them, with the same labels (the replay holds
+    # only the episodes the hindsight relabeller has finished; BC's buffer takes every labelled frame at once)
+    data = tr.replay[: len(tr.replay)]
+    real = data[data["demo"].reshape(-1) & ~data["relabelled"].reshape(-1)]
+    key = lambda td: set(map(tuple, torch.cat([td["target"], td["demo_action"]], -1).tolist()))  # noqa: E731
+    assert len(real) and key(real) <= key(own)
+    assert any("bc_loss" in h for h in tr.history)
+    # BC's batch is agent.batch_size transitions of this buffer, not the replay batch's few demonstrations
+    torch.manual_seed(3)
+    bc = tr._bc_loss(data[:0])
+    torch.manual_seed(3)
+    b = tr.bc_replay.sample()
+    assert b.shape[0] == int(tr.cfg.agent.batch_size)
+    a = tr.actor.module(*[b[k] for k in tr.net.in_keys])
+    torch.testing.assert_close(bc, (a - b["demo_action"]).pow(2).sum(-1).mean())
+    # with demo_label the policy's own states are labelled too: every real frame lands in it
+    tr2 = Trainer(_cfg(*over, "collector.demo_label=true"), run_dir=tmp_path / "label")
+    tr2.run()
+    assert len(tr2.bc_replay) == 256
+    lab = tr2.bc_replay[:]
+    pose_free = make_baseline(tr2.env)  # labels are the planner's clean actions: check on the replay's copies
+    d = tr2.replay[: len(tr2.replay)]
+    d = d[~d["relabelled"].reshape(-1)]
+    torch.testing.assert_close(d["demo_action"], pose_free(d.select("pose", "desired_goal").clone())["action"])
+    assert len(d) and key(d) <= key(lab)
+    # resume: last.pt holds the buffer and a resumed trainer starts from it
+    last = tmp_path / "label" / "checkpoints" / "last.pt"
+    assert "bc_replay" in load_checkpoint(last)
+    tr3 = Trainer(_cfg(*over, "collector.demo_label=true", f"resume={last}"), run_dir=tmp_path / "r")
+    assert len(tr3.bc_replay) == 256 and key(tr3.bc_replay[:]) == key(lab)
+    with pytest.raises(ConfigError, match="replay.bc_capacity"):
+        Trainer(_cfg("replay.bc_capacity=1000"), run_dir=tmp_path / "bad")
+    with pytest.raises(ConfigError, match="replay.bc_capacity"):
+        Trainer(_cfg(*over[:3], "replay.bc_capacity=-1"), run_dir=tmp_path / "bad2")
+
+
 def test_eval_window_rate_and_window_criterion(tmp_path):
     """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
     within [T_c, T_c + train.eval.window] (checked against runs whose arrival times are known), train.eval.min_distance =

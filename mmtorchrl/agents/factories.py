@@ -142,6 +142,15 @@ def make_replay_buffer(cfg, device="cpu"):
     return TensorDictReplayBuffer(storage=storage, batch_size=bs)
 
 
+def make_bc_buffer(cfg, device="cpu"):
+    """replay.bc_capacity > 0: a uniform buffer of labelled real transitions (observation + "demo_action") that
+    behaviour cloning samples its own batch from; None when 0 (BC then uses the replay batch's demonstrations)."""
+    capacity = int(cfg.replay.get("bc_capacity", 0) or 0)
+    if capacity <= 0:
+        return None
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(capacity, device=device), batch_size=int(cfg.agent.batch_size))
+
+
 def make_relabeller(cfg, env, generator=None) -> HindsightRelabeller:
     r = cfg.replay
     return HindsightRelabeller(env.goal_outcome, strategy=r.her_strategy, her_ratio=float(r.her_ratio),

@@ -31,6 +31,7 @@ from .curriculum import DistanceCurriculum
 from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
     make_actor_critic,
+    make_bc_buffer,
     make_collector,
     make_demo_policy,
     make_demonstrator,
@@ -122,6 +123,10 @@ class Trainer:
             raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0 or "
                               f"collector.demo_label=true; got {self.bc_weight} with {self.demo_frames} demo frames")
         self.labelled = self.demo_frames > 0 or self.demo_label  # replay stores the demo flag and demo_action
+        self.bc_replay = make_bc_buffer(cfg, self.device)  # replay.bc_capacity: BC's own uniform batch, or None
+        if self.bc_replay is not None and not self.bc_weight:
+            raise ConfigError(f"replay.bc_capacity: a behaviour-cloning buffer needs agent.bc_weight > 0; got "
+                              f"{cfg.replay.bc_capacity} with bc_weight {self.bc_weight}; allowed: 0 or bc_weight > 0")
         self._demo_actor = None  # built on first use (_demonstrator)
         self.keys = replay_keys(self.net, demos=self.labelled)
         self.her = make_relabeller(cfg, self.env)
@@ -172,6 +177,8 @@ class Trainer:
         }
         if with_replay:
             s["replay"] = self.replay.state_dict()
+            if self.bc_replay is not None:
+                s["bc_replay"] = self.bc_replay.state_dict()
         return s
 
     def save(self, name: str, with_replay: bool):
@@ -209,6 +216,8 @@ class Trainer:
         self.best_window = ck.get("best_window", -1.0)
         if "replay" in ck:
             self.replay.load_state_dict(ck["replay"])
+        if "bc_replay" in ck and self.bc_replay is not None:
+            self.bc_replay.load_state_dict(ck["bc_replay"])
         set_rng_state(ck["rng"], self.env)
         self.resumed_from = ck["path"]
         source = Path(ck["path"]).resolve()
@@ -263,16 +272,24 @@ class Trainer:
     def _bc_loss(self, batch):
         """Behaviour cloning on demonstration transitions (not their hindsight copies, whose goal the
         demonstrator never aimed at): mean squared distance of the actor's action from the
-        demonstrator's clean action (TD3+BC style, added to the DDPG actor loss). None when off or
-        when the batch holds no demonstration."""
-        if not self.bc_weight or "demo" not in batch.keys():
+        demonstrator's clean action (TD3+BC style, added to the DDPG actor loss). The transitions are
+        the replay batch's labelled ones, or with replay.bc_capacity > 0 a uniform batch of BC's own buffer.
+        None when off or when there is no labelled transition."""
+        if not self.bc_weight:
             return None
-        mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
-        if not bool(mask.any()):
-            return None
-        obs = [batch.get(k)[mask] for k in self.net.in_keys]
-        a = self.actor.module(*obs)
-        return (a - batch.get("demo_action")[mask].to(a.dtype)).pow(2).sum(-1).mean()
+        if self.bc_replay is not None:
+            if not len(self.bc_replay):
+                return None
+            labelled = self.bc_replay.sample()
+        else:
+            if "demo" not in batch.keys():
+                return None
+            mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
+            if not bool(mask.any()):
+                return None
+            labelled = batch.select(*self.net.in_keys, "demo_action")[mask]
+        a = self.actor.module(*[labelled.get(k) for k in self.net.in_keys])
+        return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
 
     def _demonstrator(self):
         """The run's demonstrator, built on first use and shared by the demonstration frames and the
@@ -346,6 +363,8 @@ class Trainer:
                     batch.set("demo", torch.full((*batch.shape, 1), has_label, dtype=torch.bool, device=batch.device))
                     if not has_label:
                         batch.set("demo_action", torch.zeros_like(batch.get("action")))
+                    elif self.bc_replay is not None:  # BC's own buffer: real labelled states only
+                        self.bc_replay.extend(batch.reshape(-1).select(*self.net.in_keys, "demo_action"))
                 flat = self.her(batch.select(*self.keys))
                 if flat.shape[0]:
                     self.replay.extend(flat.exclude("her_source"))
