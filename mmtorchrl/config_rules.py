@@ -35,7 +35,7 @@ TRAIN_RULES = {
     "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
     "train.checkpoint.save_replay": "bool", "train.eval.target_actor": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
-    "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0",
+    "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0", "agent.bc_weight": ">=0", "agent.bc_pretrain_updates": "int>=0",
     "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
     "agent.loss_function": ("l2", "smooth_l1", "l1"),
     "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",

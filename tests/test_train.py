@@ -222,6 +222,43 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
     assert any("bc_loss" in h for h in tr2.history)
 
 
+def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
+    """agent.bc_pretrain_updates: after the last demonstration batch the actor takes that many pure BC
+    steps on BC's buffer (its error to the demonstrator's actions falls well below the untrained actor's),
+    the target actor is set to it, and that actor is evaluated at once (off the every_frames schedule);
+    without the buffer or the demonstrations it is a one-line error."""
+    from mmtorchrl.agents.checkpoint import target_actor_weights
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.physics.motors import ConfigError
+
+    over = ("collector.demo_frames=192", "collector.demo_noise=0.1", "agent.bc_weight=1.0",
+            "replay.bc_capacity=1000", "train.eval.every_frames=1000", "collector.updates_per_batch=1")
+    tr = Trainer(_cfg(*over, "collector.total_frames=192"), run_dir=tmp_path / "plain")
+    tr.run()
+    data = tr.bc_replay[:]
+    err = lambda t: (t.actor.module(*[data[k] for k in t.net.in_keys]) - data["demo_action"]).pow(2).sum(-1).mean().item()  # noqa: E731
+    before = err(tr)
+    tr2 = Trainer(_cfg(*over, "agent.bc_pretrain_updates=300", "collector.total_frames=256"), run_dir=tmp_path / "pre")
+    tr2.run()
+    rec = [h for h in tr2.history if "bc_pretrain_loss" in h]
+    assert len(rec) == 1 and rec[0]["frames"] == 192  # once, on the last demonstration batch
+    assert "eval/success_rate" in rec[0]  # evaluated there although every_frames is 1000
+    assert [h["frames"] for h in tr2.history if "eval/success_rate" in h] == [192, 256]  # then only at the end
+    after = err(tr2)  # (the policy's one batch moved it a little after the pretraining)
+    assert after < 0.5 * before, (before, after)
+    pre = Trainer(_cfg(*over, "agent.bc_pretrain_updates=50", "collector.total_frames=192"), run_dir=tmp_path / "t")
+    pre.run()
+    tgt, own = target_actor_weights(pre.loss.state_dict()), pre.actor.module.state_dict()
+    assert tgt and set(tgt) <= set(own)
+    for k, v in tgt.items():  # the last batch's pretraining ended the run: the target actor is the actor
+        torch.testing.assert_close(v, own[k])
+    with pytest.raises(ConfigError, match="agent.bc_pretrain_updates"):
+        Trainer(_cfg(*over[:3], "agent.bc_pretrain_updates=10"), run_dir=tmp_path / "bad")
+    with pytest.raises(ConfigError, match="agent.bc_pretrain_updates"):
+        Trainer(_cfg("collector.demo_label=true", "agent.bc_weight=1.0", "replay.bc_capacity=100",
+                     "agent.bc_pretrain_updates=10"), run_dir=tmp_path / "bad2")
+
+
 def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
     """replay.bc_capacity > 0: behaviour cloning samples its own uniform batch from a buffer of exactly the
     labelled real transitions (demonstrations, then with demo_label the policy's own states; no hindsight

@@ -127,6 +127,11 @@ class Trainer:
         if self.bc_replay is not None and not self.bc_weight:
             raise ConfigError(f"replay.bc_capacity: a behaviour-cloning buffer needs agent.bc_weight > 0; got "
                               f"{cfg.replay.bc_capacity} with bc_weight {self.bc_weight}; allowed: 0 or bc_weight > 0")
+        self.bc_pretrain = int(cfg.agent.get("bc_pretrain_updates", 0) or 0)
+        if self.bc_pretrain and (self.bc_replay is None or self.demo_frames == 0):
+            raise ConfigError(f"agent.bc_pretrain_updates: pretraining on the demonstrations needs collector.demo_frames > 0 "
+                              f"and replay.bc_capacity > 0 (with agent.bc_weight > 0); got {self.bc_pretrain} with "
+                              f"{self.demo_frames} demo frames and bc_capacity {cfg.replay.get('bc_capacity', 0)}")
         self._demo_actor = None  # built on first use (_demonstrator)
         self.keys = replay_keys(self.net, demos=self.labelled)
         self.her = make_relabeller(cfg, self.env)
@@ -291,6 +296,21 @@ class Trainer:
         a = self.actor.module(*[labelled.get(k) for k in self.net.in_keys])
         return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
 
+    def pretrain_bc(self, n: int) -> float:
+        """agent.bc_pretrain_updates: n pure behaviour-cloning steps of the actor (its optimizer, uniform
+        batches of the BC buffer), then the loss's target actor set to the actor. Returns the last BC loss."""
+        self.actor.train()
+        bc = torch.tensor(float("nan"))
+        for _ in range(n):
+            bc = self._bc_loss(None)
+            self.opt_actor.zero_grad(set_to_none=True)
+            bc.backward()
+            self.opt_actor.step()
+        with torch.no_grad():
+            self.loss.target_actor_network_params.data.update_(self.loss.actor_network_params.data)
+        self.actor.eval()
+        return float(bc.item())
+
     def _demonstrator(self):
         """The run's demonstrator, built on first use and shared by the demonstration frames and the
         demo_label labelling (one DP table solve, not two)."""
@@ -376,6 +396,9 @@ class Trainer:
                 if len(self.replay) >= max(warmup, int(cfg.agent.batch_size)):
                     for _ in range(updates_per_batch):
                         logs.append(self.update())
+                pretrain = {}
+                if is_demo and self.bc_pretrain and self.frames >= self.demo_frames:  # the last demonstration batch
+                    pretrain = {"bc_pretrain_loss": self.pretrain_bc(self.bc_pretrain)}  # then evaluated (below)
                 t_update = time.perf_counter() - t0
                 self.actor.eval()
                 rec = {"frames": self.frames, "episodes": self.curriculum.episodes, "curriculum_distance": dist,
@@ -388,10 +411,11 @@ class Trainer:
                     if k in ep:  # the demonstrator's episodes are logged apart from the policy's
                         rec[f"{'demo_' if is_demo else ''}episode_{k}"] = ep[k]
                 rec.update(mean_logs(logs))
+                rec.update(pretrain)
                 if logs:
                     rec["time/sample"] = rec.pop("t_sample") * len(logs)
                     rec["time/update"] = t_update - rec["time/sample"]
-                if self.frames >= next_eval or self.frames >= total:
+                if self.frames >= next_eval or self.frames >= total or pretrain:
                     if self.eval_set is not None:
                         ev = self.eval_set.run(self.actor)
                         rec.update({f"eval/{k}": v for k, v in ev.items()})
@@ -412,7 +436,8 @@ class Trainer:
                             self.best_actor = which
                             self.best_window = ev.get("window_rate", -1.0)
                             self.save("best.pt", with_replay=False)
-                    next_eval += eval_every
+                    if self.frames >= next_eval:
+                        next_eval += eval_every
                 self.history.append(rec)
                 _log(writer, rec, self.frames)
                 if self.frames >= next_ckpt or self.frames >= total:
