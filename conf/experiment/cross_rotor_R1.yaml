@@ -12,3 +12,18 @@ motor:
   R: 1.0
 agent:
   preact_l2: 0.001      # keep: with 0 an mlp_sensor actor saturated into spinning in place (w'=1, v'=0)
+  bc_weight: 20.0       # since session 18: behaviour cloning on the planner's demonstrations and labels (below), from BC's own
+                        # buffer: validation cross transport 0.784 vs 0.768 v_max, first passage 7.27 vs 7.46 tau
+                        # (docs/RESULTS.md#what-it-took)
+collector:
+  total_frames: 400000
+  demo_frames: 200000   # first 200k frames by the geodesic planner (+ OU noise 0.1), as the rotor R=5 recipes
+  demo_noise: 0.1
+  demo_label: true      # then the planner labels the policy's own states (DAgger-style)
+replay:
+  bc_capacity: 500000   # BC draws a full batch of labelled real transitions, not the ~1 in 5 of the replay batch
+train:
+  eval:
+    target_actor: true  # best.pt is the best evaluation of either actor (here the online actor's, at 375k frames)
+ship:
+  actor: online         # of best.pt: validation transport 0.784 (online) vs 0.785 (target), first passage 7.27 vs 7.31 tau
