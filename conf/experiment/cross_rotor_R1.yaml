@@ -15,6 +15,8 @@ agent:
   bc_weight: 20.0       # since session 18: behaviour cloning on the planner's demonstrations and labels (below), from BC's own
                         # buffer: validation cross transport 0.784 vs 0.768 v_max, first passage 7.27 vs 7.46 tau
                         # (docs/RESULTS.md#what-it-took)
+  bc_pretrain_updates: 12000  # since session 19: pure BC on that buffer when the demonstrations are in (validation 0.795 vs
+                        # 0.784 without, the planner 0.804; docs/RESULTS.md#what-it-took)
 collector:
   total_frames: 400000
   demo_frames: 200000   # first 200k frames by the geodesic planner (+ OU noise 0.1), as the rotor R=5 recipes
@@ -24,6 +26,7 @@ replay:
   bc_capacity: 500000   # BC draws a full batch of labelled real transitions, not the ~1 in 5 of the replay batch
 train:
   eval:
-    target_actor: true  # best.pt is the best evaluation of either actor (here the online actor's, at 375k frames)
+    target_actor: true  # best.pt is the best evaluation of either actor (here right after the BC pretraining, at 201k
+                        # frames, where both are the same; at 375k frames, the online actor, without it)
 ship:
-  actor: online         # of best.pt: validation transport 0.784 (online) vs 0.785 (target), first passage 7.27 vs 7.31 tau
+  actor: online         # of best.pt (without the pretraining: validation transport 0.784 online vs 0.785 target)
