@@ -17,7 +17,7 @@ def test_render_world_with_trajectories(tmp_path, world, periodic):
                               targets=r["desired_goal"][:, 0], title=world, labels=["a", "b", "c"])
     img = Image.open(out)
     assert img.format == "PNG" and img.size[0] > 300
-    px = torch.tensor(list(img.convert("L").getdata()), dtype=torch.float32)
+    px = torch.frombuffer(bytearray(img.convert("L").tobytes()), dtype=torch.uint8).float()
     assert px.std() > 10  # something was drawn
 
 
