@@ -112,7 +112,7 @@ def test_lambda_zero_means_no_translational_noise_but_rotation_stays():
     assert env.params.D_t == 0.0 and env.params.sigma_r == 0.0 and env.params.sigma_theta > 0
 
 
-# recipes; _base.yaml and _channel.yaml hold what several recipes share
+# recipes; _base.yaml, _channel.yaml and _planner_bc.yaml hold what several recipes share
 EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml")
                      and not f.startswith("_"))
 

@@ -259,6 +259,27 @@ def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
                      "agent.bc_pretrain_updates=10"), run_dir=tmp_path / "bad2")
 
 
+
+def test_total_frames_equal_to_demo_frames_ends_right_after_the_pretraining(tmp_path):
+    """square_full_control's `collector.total_frames: ${collector.demo_frames}`: with demo_frames not a whole
+    number of batches the run still takes every demonstration batch (rounded up), pretrains, evaluates and
+    stops there, with no frame of the policy's own; the same run as total_frames set to that rounded-up count."""
+    from mmtorchrl.agents.trainer import Trainer
+
+    over = ("collector.demo_frames=160", "collector.demo_noise=0.1", "agent.bc_weight=1.0", "replay.bc_capacity=1000",
+            "agent.bc_pretrain_updates=20", "train.eval.every_frames=1000", "collector.updates_per_batch=1")
+    interp = Trainer(_cfg(*over, "collector.total_frames=${collector.demo_frames}"), run_dir=tmp_path / "interp")
+    assert interp.cfg.collector.total_frames == 160
+    interp.run()
+    literal = Trainer(_cfg(*over, "collector.total_frames=192"), run_dir=tmp_path / "literal")
+    literal.run()
+    for tr in (interp, literal):
+        assert tr.frames == 192 and [h["demo"] for h in tr.history] == [1.0, 1.0, 1.0]  # 3 batches of 64, all demos
+        assert "bc_pretrain_loss" in tr.history[-1] and "eval/success_rate" in tr.history[-1]
+    a, b = interp.actor.module.state_dict(), literal.actor.module.state_dict()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+
 def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
     """replay.bc_capacity > 0: behaviour cloning samples its own uniform batch from a buffer of exactly the
     labelled real transitions (demonstrations, then with demo_label the policy's own states; no hindsight

@@ -3,29 +3,17 @@
 #   python train.py experiment=cross_full_control
 #   python -m mmtorchrl.ship outputs/experiment/cross_full_control/<time>/checkpoints/best.pt cross_full_control --force   (exports as ship: below)
 defaults:
-  - _channel
+  - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, demo_label
   - override /motor: full_control
   - override /world: cross_channel
   - override /task: navigation
-collector:
-  total_frames: 400000  # with the demonstrations below; without them 300k gave cross transport 0.700 v_max and
-                        # 600k 0.737 (docs/TRAINING.md)
-  demo_frames: 200000   # first 200k frames by the geodesic planner (+ OU noise 0.1), then BC (bc_weight 20), since
-  demo_noise: 0.1       # 2026-12-16 (session 13): cross transport 0.771 vs 0.761 v_max on a validation run, first passage
-                        # 7.44 vs 7.56 tau, against 100k frames and bc_weight 5 (docs/RESULTS.md#what-it-took)
-  demo_label: true      # since session 18: then the planner labels the policy's own states (DAgger-style)
-replay:
-  bc_capacity: 500000   # since session 18: BC draws a full batch of labelled real transitions, not the ~1 in 5 of the
-                        # replay batch (validation cross transport 0.787 vs 0.770 v_max with demo_label)
+# The planner cloning of _planner_bc, 400k frames (without it 300k gave cross transport 0.700 v_max and 600k 0.737,
+# docs/TRAINING.md): since 2026-12-16 (session 13) 200k demonstrations and bc_weight 20, validation 0.771 vs 0.761 v_max,
+# first passage 7.44 vs 7.56 tau, against 100k and bc_weight 5; since session 18 demo_label with BC's own buffer, 0.787
+# vs 0.770, and the 12k pretraining steps, 0.793 vs 0.787 without, the planner 0.798 (docs/RESULTS.md#what-it-took).
 agent:
   preact_l2: 0.0001     # 0 saturates the actor (eval success 0.19, spinning); 1e-3 keeps v' below 1
                         # (DDPG square transport 0.640 vs 0.681 v_max with 1e-4, docs/TRAINING.md)
-  bc_weight: 20.0       # behaviour cloning on the demonstrations (TD3+BC style), as the channel rotor R=5 recipes
-  bc_pretrain_updates: 12000  # since session 18: pure BC on that buffer when the demonstrations are in (validation
-                        # 0.793 vs 0.787 without, the planner 0.798; docs/RESULTS.md#what-it-took)
-train:
-  eval:
-    target_actor: true  # best.pt is the best evaluation of either actor (here the online actor's, at 401k frames)
 ship:
-  actor: online         # of best.pt: validation transport 0.793 (online) vs 0.788 (target) (docs/RESULTS.md#what-it-took)
-  mirror: false
+  actor: online         # of best.pt (at 401k frames, the online actor's evaluation): validation transport 0.793 (online)
+  mirror: false         # vs 0.788 (target) (docs/RESULTS.md#what-it-took)
