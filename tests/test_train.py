@@ -259,7 +259,6 @@ def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
                      "agent.bc_pretrain_updates=10"), run_dir=tmp_path / "bad2")
 
 
-
 def test_total_frames_equal_to_demo_frames_ends_right_after_the_pretraining(tmp_path):
     """square_full_control's `collector.total_frames: ${collector.demo_frames}`: with demo_frames not a whole
     number of batches the run still takes every demonstration batch (rounded up), pretrains, evaluates and
@@ -279,6 +278,7 @@ def test_total_frames_equal_to_demo_frames_ends_right_after_the_pretraining(tmp_
     a, b = interp.actor.module.state_dict(), literal.actor.module.state_dict()
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+
 
 def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
     """replay.bc_capacity > 0: behaviour cloning samples its own uniform batch from a buffer of exactly the
