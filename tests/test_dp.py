@@ -150,3 +150,57 @@ def test_evaluate_passes_dp_settings_to_baseline_dp():
     assert loud.half_width == pytest.approx(12 * math.sqrt(2 * 1.939 ** 2 * 400 * 0.1 * 0.1), rel=1e-6)
     with pytest.raises(ConfigError, match="dp: unknown"):
         resolve_policies(["baseline:dp@rotor_R5"], dp_params=dict(grid=1.0))
+
+
+def test_transport_dp_sweep_equals_the_per_draw_average():
+    """TransportDP's sweeps use the draws as one transition matrix; its Q equals relative value
+    iteration written over the draws themselves (the form before the matrix), to rounding."""
+    import dataclasses
+
+    from mmtorchrl.eval.dp import TransportDP, one_step
+    from mmtorchrl.physics.motors import make_motor_params
+
+    params, s, phis = make_motor_params("rotor", R=1.0), DPSettings(samples=64, w_levels=11), 72
+    dp = TransportDP(params, "rotor", s, phis=phis)
+    step = one_step(dataclasses.replace(params, translational_noise=False), "rotor", action_grid("rotor", s),
+                    s.samples, s.seed, torch.float64)[None]
+    ph = torch.linspace(-math.pi, math.pi, phis + 1)[:-1].to(torch.float64)[:, None, None]
+    gain = torch.cos(ph) * step[..., 0] - torch.sin(ph) * step[..., 1]
+    u = (ph + step[..., 2] + math.pi) / (2 * math.pi) * phis
+    i0, fr = u.floor().long() % phis, u - u.floor()
+    h = torch.zeros(phis, dtype=torch.float64)
+    for _ in range(2000):
+        q = (gain + (1 - fr) * h[i0] + fr * h[(i0 + 1) % phis]).mean(-1)
+        hn = q.amax(-1) - q.amax(-1)[phis // 2]
+        done, h = torch.allclose(hn, h, atol=1e-10), hn
+        if done:
+            break
+    torch.testing.assert_close(dp.q, q, rtol=0, atol=1e-12)
+    assert torch.equal(dp.q.argmax(-1), q.argmax(-1))
+
+
+def test_far_transport_hands_off_grid_targets_to_the_transport_controller():
+    """DPSettings.far = "transport": on the grid the table acts as with the steer fallback; off it
+    TransportDPPolicy, the transport DP's greedy action for the heading error towards the target
+    (the translator: full speed facing it, none facing away). Unknown values and timed tables are
+    one-line errors."""
+    import dataclasses
+
+    from mmtorchrl.eval.dp import TransportDPPolicy
+
+    env = MotorEnv(motor="translator", task="navigation", num_envs=4, max_steps=None, seed=0)
+    far = DPPolicy(env, BaselinePolicy(env, "steer"), dataclasses.replace(SMALL, far="transport"))
+    near = DPPolicy(env, BaselinePolicy(env, "steer"), SMALL)
+    assert isinstance(far.fallback, TransportDPPolicy) and far.meta == near.meta
+    td = env.reset()
+    td["pose"] = torch.zeros(4, 3)  # at the origin facing +x; targets 5a ahead (on the grid), 100a ahead,
+    td["desired_goal"] = torch.tensor([[5.0, 0.0], [100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]])  # behind, left
+    a = far(td.clone())["action"]
+    assert torch.equal(a[0], near(td.clone())["action"][0])
+    assert torch.equal(a[1:], far.fallback.dp.action(torch.tensor([0.0, math.pi, -math.pi / 2])))
+    assert a[1].item() == 1.0 and a[2].item() == 0.0
+    with pytest.raises(ConfigError, match="dp far: unknown 'wall'; allowed: steer, transport"):
+        DPPolicy(env, BaselinePolicy(env, "steer"), dataclasses.replace(SMALL, far="wall"))
+    timed = MotorEnv(motor="translator", task="timed_arrival", num_envs=1)
+    with pytest.raises(ConfigError, match="dp far: 'transport' ignores the time"):
+        DPPolicy(timed, BaselinePolicy(timed, "steer"), dataclasses.replace(SMALL, far="transport"))

@@ -657,3 +657,38 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     tr2 = Trainer(_cfg("collector.total_frames=6400", f"resume={tmp_path}", "train.eval.num_episodes=0",
                        "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
     assert tr2.frames == s["frames"] and len(tr2.replay) == s["replay_size"]
+
+
+def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monkeypatch):
+    """collector.demo_dp: the free-space dp demonstrator's table (DPSettings fields; null = the task's
+    default), e.g. objective stay with the transport controller off the grid; the stored demo_action
+    is that controller's clean action. Set with another demonstrator or in a channel, it is a one-line
+    error."""
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.eval.baselines import BaselinePolicy
+    from mmtorchrl.eval.dp import DPPolicy, DPSettings, TransportDPPolicy
+    from mmtorchrl.physics.motors import ConfigError
+
+    small = ("collector.demo_dp.half_width=6.0", "collector.demo_dp.spacing=1.0", "collector.demo_dp.samples=4",
+             "collector.demo_dp.horizon=1.0")  # a quick table: the wiring is tested here
+    cfg = _cfg("motor=translator", "task=localization", "collector.demo_frames=128", "collector.demo_baseline=dp",
+               "agent.bc_weight=1.0", "collector.demo_dp.objective=stay", "collector.demo_dp.far=transport", *small)
+    tr = Trainer(cfg, run_dir=tmp_path / "a")
+    demo = tr._demonstrator().baseline
+    assert demo.table.stay and demo.table.s.spacing == 1.0 and isinstance(demo.fallback, TransportDPPolicy)
+    tr.run()
+    data = tr.replay[: len(tr.replay)]
+    d = data[data["demo"].reshape(-1) & ~data["relabelled"].reshape(-1)]
+    assert d.shape[0] > 0
+    s = DPSettings.resolve("localization", tr.env.params, objective="stay", far="transport", half_width=6.0,
+                           spacing=1.0, samples=4, horizon=1.0)
+    dp = DPPolicy(tr.env, BaselinePolicy(tr.env, "steer"), s)
+    torch.testing.assert_close(d["demo_action"], dp(d.select("pose", "desired_goal").clone())["action"])
+    with pytest.raises(ConfigError, match="collector.demo_dp: the free-space DP's table") as e:
+        Trainer(_cfg("collector.demo_frames=64", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),
+                run_dir=tmp_path / "b").run()
+    assert "\n" not in str(e.value)
+    with pytest.raises(ConfigError, match="world='square_channel'"):
+        Trainer(_cfg("world=square_channel", "env.sensor_size=12", "collector.demo_frames=64",
+                     "collector.demo_baseline=dp", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),
+                run_dir=tmp_path / "c").run()

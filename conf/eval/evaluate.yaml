@@ -41,6 +41,8 @@ dp:                     # baseline:dp table (mmtorchrl.eval.dp.DPSettings); null
   w_levels: null        # levels of w' (9)
   v_levels: null        # levels of v' (5)
   horizon: null         # untimed look-ahead, tau (4)
+  far: null             # untimed, off the grid: steer (the steer / cone rule, default) | transport (the transport DP's
+                        # controller towards the target, mmtorchrl.eval.dp.TransportDPPolicy)
 device: cpu             # cpu | cuda: envs and policies run there
 seed: 0                 # seeds every env (each protocol offsets it); same seed -> same JSON
 backend: auto           # obstacle integrator on CPU: auto | numba | torch

@@ -99,7 +99,21 @@ def make_demonstrator(cfg, env) -> DemoActor:
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
     params = dict(cfg.collector.get("demo_baseline_params") or {})  # BaselineParams fields
-    return DemoActor(make_baseline(env, kind, **params), keys)
+    dp = {k: v for k, v in (cfg.collector.get("demo_dp") or {}).items() if v is not None}  # DPSettings fields
+    settings = None
+    if dp:
+        from ..eval.dp import DPSettings
+
+        unknown = set(dp) - set(DPSettings.__dataclass_fields__)
+        if unknown:
+            raise ConfigError(f"collector.demo_dp: unknown {sorted(unknown)}; allowed: "
+                              f"{', '.join(DPSettings.__dataclass_fields__)}")
+        if kind != "dp" or env.prepared_map is not None:
+            raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
+                              f"world=free_space; got demo_baseline={kind!r} in world={env.world!r}; "
+                              f"allowed there: all fields null")
+        settings = DPSettings.resolve(env.task.name, env.params, **dp)
+    return DemoActor(make_baseline(env, kind, dp_settings=settings, **params), keys)
 
 
 def make_demo_policy(cfg, demonstrator: DemoActor, action_spec, device="cpu"):

@@ -49,6 +49,8 @@ class DPSettings:
     miss_cost: float = 2.0  # "arrive": tau charged when off the grid or not arrived (unused by timed / stay)
     seed: int = 0
     objective: str = "auto"  # auto: timed for timed_arrival, else arrive; "arrive"; "stay" (sigma)
+    far: str = "steer"  # untimed: off the grid the steer / cone rule ("steer") or the transport DP's controller
+                        # towards the target's direction ("transport", TransportDPPolicy)
 
     @classmethod
     def navigation(cls, **kw) -> "DPSettings":
@@ -192,9 +194,9 @@ class DPTable:
 
 
 class DPPolicy(torch.nn.Module):
-    """policy(td) -> td with the DP's greedy action; `fallback` (a BaselinePolicy) off the grid and,
-    timed, past T_c + 1 tau. Untimed objectives act on the full-horizon table Q[0] at every step
-    (receding horizon). The table lives on the CPU: on a CUDA env each call copies the motor-frame
+    """policy(td) -> td with the DP's greedy action; `fallback` (a BaselinePolicy; with `settings.far =
+    "transport"` the TransportDPPolicy instead) off the grid and, timed, past T_c + 1 tau. Untimed
+    objectives act on the full-horizon table Q[0] at every step (receding horizon). The table lives on the CPU: on a CUDA env each call copies the motor-frame
     targets to the host and the actions back (a baseline, not a hot loop)."""
 
     def __init__(self, env, fallback, settings: DPSettings | None = None, progress: bool = False):
@@ -202,7 +204,14 @@ class DPPolicy(torch.nn.Module):
         if env.prepared_map is not None:
             raise ConfigError("baseline:dp needs world=free_space (its state is the motor-frame target only)")
         settings = settings or DPSettings.for_task(env.task.name)
+        if settings.far not in ("steer", "transport"):
+            raise ConfigError(f"dp far: unknown {settings.far!r}; allowed: steer, transport")
         self.table = DPTable(env.params, env.motor, env.task, settings, progress)
+        if settings.far == "transport":
+            if self.table.timed:
+                raise ConfigError("dp far: 'transport' ignores the time, so it cannot finish a timed arrival; "
+                                  "allowed with task=timed_arrival: steer (or objective arrive / stay)")
+            fallback = TransportDPPolicy(env, fallback.meta)
         self.fallback = fallback
         self.meta = dict(fallback.meta, baseline="dp")
 
@@ -250,9 +259,15 @@ class TransportDP:
         u = (ph + step[..., 2] + math.pi) / (2 * math.pi) * phis  # next heading on the periodic grid
         i0 = u.floor().long() % phis
         fr = u - u.floor()
+        # the draws as a transition matrix P (phis, A, phis): the mean over draws of the linear
+        # interpolation weights, so a sweep is one product instead of a pass over every draw
+        M = step.shape[-2]
+        P = torch.zeros(phis, self.actions.shape[0], phis, dtype=torch.float64)
+        P.scatter_add_(-1, i0, (1 - fr) / M).scatter_add_(-1, (i0 + 1) % phis, fr / M)
+        gain = gain.mean(-1)  # (phis, A)
         h = torch.zeros(phis, dtype=torch.float64)
         for _ in range(iters):
-            q = (gain + (1 - fr) * h[i0] + fr * h[(i0 + 1) % phis]).mean(-1)  # (phis, A)
+            q = gain + P @ h  # (phis, A)
             hn = q.amax(-1)
             rho = hn[phis // 2]  # phi = 0 as the reference state
             hn = hn - rho
@@ -269,6 +284,31 @@ class TransportDP:
         n = self.phi.shape[0]
         i = torch.round((torch.remainder(phi + math.pi, 2 * math.pi)) / (2 * math.pi) * n).long() % n
         return self.actions[self.q[i.cpu()].argmax(-1)].to(phi.device)
+
+
+# the transport table's grids (as `python -m mmtorchrl.eval.dp --task transport` solves it): 41 levels of w',
+# 3 of v', 2048 noise draws
+TRANSPORT_SETTINGS = DPSettings(w_levels=41, v_levels=3, samples=2048)
+
+
+class TransportDPPolicy(torch.nn.Module):
+    """policy(td) -> td with TransportDP's greedy action for the heading error towards the target,
+    wherever it is: the transport-optimal controller for a target far away (`DPSettings.far =
+    "transport"`: what `baseline:dp` does off its grid). Solved on the CPU (about a minute for
+    full-control); on a CUDA env each call copies the heading errors to the host."""
+
+    def __init__(self, env, meta: dict, settings: DPSettings = TRANSPORT_SETTINGS):
+        super().__init__()
+        self.dp = TransportDP(env.params, env.motor, settings)
+        self.meta = dict(meta)
+
+    def forward(self, td):
+        from .baselines import to_motor_frame
+
+        local = to_motor_frame(td.get("pose"), td.get("desired_goal"))
+        phi = -torch.atan2(local[:, 1], local[:, 0])  # heading minus the direction to the target
+        td.set("action", self.dp.action(phi).to(device=local.device, dtype=local.dtype))
+        return td
 
 
 def transport_check(motor: str, R, settings: DPSettings, runs: int = 100, duration: float = 50.0):
