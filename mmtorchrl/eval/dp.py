@@ -196,8 +196,9 @@ class DPTable:
 class DPPolicy(torch.nn.Module):
     """policy(td) -> td with the DP's greedy action; `fallback` (a BaselinePolicy; with `settings.far =
     "transport"` the TransportDPPolicy instead) off the grid and, timed, past T_c + 1 tau. Untimed
-    objectives act on the full-horizon table Q[0] at every step (receding horizon). The table lives on the CPU: on a CUDA env each call copies the motor-frame
-    targets to the host and the actions back (a baseline, not a hot loop)."""
+    objectives act on the full-horizon table Q[0] at every step (receding horizon). The table lives
+    on the CPU: on a CUDA env each call copies the motor-frame targets to the host and the actions
+    back (a baseline, not a hot loop)."""
 
     def __init__(self, env, fallback, settings: DPSettings | None = None, progress: bool = False):
         super().__init__()
