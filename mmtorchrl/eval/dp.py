@@ -295,8 +295,9 @@ TRANSPORT_SETTINGS = DPSettings(w_levels=41, v_levels=3, samples=2048)
 class TransportDPPolicy(torch.nn.Module):
     """policy(td) -> td with TransportDP's greedy action for the heading error towards the target,
     wherever it is: the transport-optimal controller for a target far away (`DPSettings.far =
-    "transport"`: what `baseline:dp` does off its grid). Solved on the CPU (about a minute for
-    full-control); on a CUDA env each call copies the heading errors to the host."""
+    "transport"`: what `baseline:dp` does off its grid). Solved on the CPU when built (seconds; tens
+    of seconds for full-control's 123 actions); on a CUDA env each call copies the heading errors to
+    the host."""
 
     def __init__(self, env, meta: dict, settings: DPSettings = TRANSPORT_SETTINGS):
         super().__init__()
@@ -383,7 +384,7 @@ def main(argv=None):
               f"100 runs, 50 tau from (14, 5, 0): {achieved:.4f} +- {ci:.4f}")
         return
     if a.task == "transport":
-        s = DPSettings(**{"w_levels": 41, "v_levels": 3, "samples": 2048, **given})
+        s = dataclasses.replace(TRANSPORT_SETTINGS, **given)
         dp, achieved, ci = transport_check(a.motor, a.R, s, runs=100)
         print(f"{a.motor} R={dp.params.R:g} transport: DP ceiling {dp.ceiling:.4f} v_max (360 headings, "
               f"{dp.actions.shape[0]} actions, {s.samples} noise draws); its controller in the env, 100 runs, "
