@@ -688,6 +688,9 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
         Trainer(_cfg("collector.demo_frames=64", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),
                 run_dir=tmp_path / "b").run()
     assert "\n" not in str(e.value)
+    with pytest.raises(ConfigError, match=r"collector.demo_dp: unknown \['grid'\]; allowed: half_width"):
+        Trainer(_cfg("collector.demo_frames=64", "collector.demo_baseline=dp", "agent.bc_weight=1.0",
+                     "+collector.demo_dp.grid=1.0"), run_dir=tmp_path / "d").run()
     with pytest.raises(ConfigError, match="world='square_channel'"):
         Trainer(_cfg("world=square_channel", "env.sensor_size=12", "collector.demo_frames=64",
                      "collector.demo_baseline=dp", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),

@@ -104,10 +104,7 @@ def make_demonstrator(cfg, env) -> DemoActor:
     if dp:
         from ..eval.dp import DPSettings
 
-        unknown = set(dp) - set(DPSettings.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(f"collector.demo_dp: unknown {sorted(unknown)}; allowed: "
-                              f"{', '.join(DPSettings.__dataclass_fields__)}")
+        DPSettings.check_fields(dp, "collector.demo_dp")
         if kind != "dp" or env.prepared_map is not None:
             raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
                               f"world=free_space; got demo_baseline={kind!r} in world={env.world!r}; "

@@ -70,6 +70,15 @@ class DPSettings:
                       "objective": "stay", **kw})
 
     @classmethod
+    def check_fields(cls, given: dict, field: str) -> dict:
+        """`given` (DPSettings fields from the config node `field`) if every key is a field; else a
+        one-line ConfigError naming `field` and the allowed fields."""
+        unknown = set(given) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
+        return given
+
+    @classmethod
     def resolve(cls, task: str, params, **given) -> "DPSettings":
         """The table for `task` with the `given` fields: objective "stay" starts from `stay(params)`,
         anything else from `for_task(task)`."""
@@ -142,13 +151,18 @@ class DPTable:
         objective = settings.objective
         if objective not in ("auto", "arrive", "stay"):
             raise ConfigError(f"dp objective: unknown {objective!r}; allowed: auto, arrive, stay")
-        self.timed = task.name == "timed_arrival" and objective == "auto"
+        self.timed = self.is_timed(task, settings)
         self.stay = objective == "stay"
         if self.timed:
             self.T = int(round((task.T_c + 1.0) / self.t_c))
         else:
             self.T = int(round(settings.horizon / self.t_c))
         self.Q = self._solve(params, progress)
+
+    @staticmethod
+    def is_timed(task, settings: DPSettings) -> bool:
+        """Whether the table for `task` and `settings` is the timed-arrival one (known before solving it)."""
+        return task.name == "timed_arrival" and settings.objective == "auto"
 
     def _solve(self, params, progress: bool) -> torch.Tensor:
         from tqdm.auto import tqdm
@@ -207,11 +221,11 @@ class DPPolicy(torch.nn.Module):
         settings = settings or DPSettings.for_task(env.task.name)
         if settings.far not in ("steer", "transport"):
             raise ConfigError(f"dp far: unknown {settings.far!r}; allowed: steer, transport")
+        if settings.far == "transport" and DPTable.is_timed(env.task, settings):  # before the solve
+            raise ConfigError("dp far: 'transport' ignores the time, so it cannot finish a timed arrival; "
+                              "allowed with task=timed_arrival: steer (or objective arrive / stay)")
         self.table = DPTable(env.params, env.motor, env.task, settings, progress)
         if settings.far == "transport":
-            if self.table.timed:
-                raise ConfigError("dp far: 'transport' ignores the time, so it cannot finish a timed arrival; "
-                                  "allowed with task=timed_arrival: steer (or objective arrive / stay)")
             fallback = TransportDPPolicy(env, fallback.meta)
         self.fallback = fallback
         self.meta = dict(fallback.meta, baseline="dp")

@@ -111,9 +111,7 @@ def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) 
     if dp_params:
         from .dp import DPSettings
 
-        unknown = set(dp_params) - set(DPSettings.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(f"dp: unknown {sorted(unknown)}; allowed: {', '.join(DPSettings.__dataclass_fields__)}")
+        DPSettings.check_fields(dp_params, "dp")
     entries = [resolve_policy(s, device, baseline_params=baseline_params, dp_params=dp_params) for s in specs]
     if not entries:
         raise ConfigError("policies: give at least one policy (a checkpoint, a pretrained name or baseline[...])")
