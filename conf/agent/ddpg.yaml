@@ -20,6 +20,8 @@ bc_weight: 0.0         # weight of behaviour cloning towards the demonstrator's 
 bc_pretrain_updates: 0 # >0: when the demonstration frames are in, this many pure behaviour-cloning steps of the actor on
                        # replay.bc_capacity's buffer (batch_size, lr_actor; then the target actor := the actor and an
                        # evaluation) before the policy's own frames; needs collector.demo_frames, bc_weight and bc_capacity > 0
+shaping: none          # none | distance: potential-based shaping of the critic's targets (navigation), Phi = gamma ** (straight
+                       # full-speed steps to the goal); same optimal policies, the critic fits the residual (agents/shaping.py)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)

@@ -28,6 +28,7 @@ from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
 from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state, target_actor_weights
 from .curriculum import DistanceCurriculum
+from .shaping import make_shaping
 from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
     make_actor_critic,
@@ -135,6 +136,7 @@ class Trainer:
         self._demo_actor = None  # built on first use (_demonstrator)
         self.keys = replay_keys(self.net, demos=self.labelled)
         self.her = make_relabeller(cfg, self.env)
+        self.shaping = make_shaping(cfg, self.env)  # agent.shaping: the critic's targets, not the env's reward
         c = t.curriculum
         T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor]
         self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e), T_d,
@@ -234,6 +236,8 @@ class Trainer:
         t0 = time.perf_counter()
         batch = self.replay.sample()
         t_sample = time.perf_counter() - t0
+        if self.shaping is not None:
+            batch = self.shaping(batch)
         self.loss.train()
         coef = float(self.cfg.agent.preact_l2)
         record = self.actor.module.recording_pre_activation() if coef else contextlib.nullcontext([])
