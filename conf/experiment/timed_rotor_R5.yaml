@@ -12,20 +12,20 @@ motor:
   R: 5.0
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
-  bc_weight: 20.0       # behaviour cloning towards the DP's actions (TD3+BC style); 5 until session 16
+  bc_weight: 20.0       # behaviour cloning towards the demonstrator's actions (TD3+BC style); 5 until session 16
 collector:
   total_frames: 600000
-  demo_frames: 100000   # first 100k frames by the dynamic-programming controller (baseline:dp, + OU noise 0.1),
-  demo_baseline: dp     # then BC towards its actions: 29.4% in the window vs 14.1% without (docs/TRAINING.md)
-  demo_noise: 0.1
-  demo_label: true      # ... and after them the DP labels the policy's own states (DAgger), as timed_translator, since
-                        # session 16: validation (5000 runs) 30.5% in the window, 0.4% early vs 27.9%, 1.6% before
+  demo_frames: 100000   # first 100k frames by the timed baseline (baseline:timed, + OU noise 0.1), then BC towards its
+  demo_baseline: timed  # actions; since session 23 (was dp): validation (seed 7, 5000 runs) 31.8% in the window, 1.1%
+  demo_noise: 0.1       # early vs 30.5%, 0.4% with the DP's (a second training seed 32.0% / 0.8% vs 30.4% / 0.5%);
+  demo_label: true      # the timed baseline 32.5% / 0.8% (docs/RESULTS.md). After the demonstrations it labels the
+                        # policy's own states (DAgger), as timed_translator, since session 16: 30.5% vs 27.9% then
 train:
   eval:
     num_episodes: 500
     min_distance: 28.284  # the protocol's (0, 0) -> (20, 20), at every evaluation goal
     max_distance: 28.284
     criterion: window     # best.pt = most arrivals within [T_c, T_c + 1 tau] (the protocol's in_window)
-    target_actor: true    # either actor may win best.pt ...
+    target_actor: true    # either actor may win best.pt (here the target actor's evaluation, at 476k frames)
 ship:
-  actor: best             # ... and the winner is exported (here the target actor, best.pt at 576k frames)
+  actor: online           # the online actor of best.pt: validation 31.8% vs the target actor's 31.1% (1.4% early)
