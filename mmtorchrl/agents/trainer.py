@@ -28,7 +28,6 @@ from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
 from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state, target_actor_weights
 from .curriculum import DistanceCurriculum
-from .shaping import make_shaping
 from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
     make_actor_critic,
@@ -46,6 +45,7 @@ from .factories import (
     make_train_env,
     replay_keys,
 )
+from .shaping import make_shaping
 
 # default curriculum decay in episodes: the paper's 5000 / 20000 (translator) scaled down 5x for CPU budgets
 CURRICULUM_T_D = {"full_control": 1000.0, "rotor": 1000.0, "translator": 4000.0}
