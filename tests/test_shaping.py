@@ -63,7 +63,9 @@ def test_shaped_return_telescopes_to_return_minus_start_potential():
     assert (r * alive).sum(0).max() <= 1  # one arrival reward at most
 
 
-def test_shaping_leaves_the_source_tensors_and_replay_alone():
+def test_shaping_sets_a_new_reward_tensor_by_the_formula():
+    """The shaped reward of one hand-computed transition; the batch's old reward tensor is not written to
+    (the stored replay rewards: test_training_with_shaping_runs_and_stores_the_env_reward)."""
     reward = torch.zeros(5, 1)
     td = TensorDict({"pose": torch.zeros(5, 3), "desired_goal": torch.full((5, 2), 10.0),
                      "next": {"pose": torch.ones(5, 3), "reward": reward, "terminated": torch.zeros(5, 1, dtype=torch.bool)}},
