@@ -38,7 +38,7 @@ def test_noise_free_straight_run_has_zero_shaped_reward_until_arrival():
     at every step but the arriving one, where it is 1 - Phi(s) = 1 - gamma**0.75 (2.5a to go, 0.75 steps to the 1a radius)."""
     env, traj = _straight_run(brownian=False)
     assert traj[-1]["next", "terminated"].all() and not traj[:-1]["next", "terminated"].any()
-    shaping = DistanceShaping(GAMMA, env.params.v_max * env.params.t_c, env.task.threshold)
+    shaping = DistanceShaping(GAMMA, env.params.step_length, env.task.threshold)
     shaped = shaping(traj.clone())["next", "reward"]
     assert shaped[:-1].abs().max() < 1e-5
     assert shaped[-1] == pytest.approx(torch.full_like(shaped[-1], 1 - GAMMA ** 0.75), abs=1e-5)
@@ -48,7 +48,7 @@ def test_shaped_return_telescopes_to_return_minus_start_potential():
     """With Brownian noise (a wandering path, arrival or not): sum_t gamma^t r'_t equals
     sum_t gamma^t r_t - Phi(s_0) + gamma^T Phi(s_T) (the last term 0 for an arrived motor)."""
     env, traj = _straight_run(brownian=True, seed=3)
-    shaping = DistanceShaping(GAMMA, env.params.v_max * env.params.t_c, env.task.threshold)
+    shaping = DistanceShaping(GAMMA, env.params.step_length, env.task.threshold)
     shaped = shaping(traj.clone())["next", "reward"][..., 0]
     r = traj["next", "reward"][..., 0]
     term = traj["next", "terminated"][..., 0]

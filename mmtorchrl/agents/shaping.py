@@ -69,4 +69,4 @@ def make_shaping(cfg, env):
     if env.task.name != "navigation":
         raise ConfigError(f"agent.shaping: 'distance' is a potential for reaching a target (task=navigation), "
                           f"got task={env.task.name}; allowed here: none")
-    return DistanceShaping(float(cfg.agent.gamma), env.params.v_max * env.params.t_c, env.task.threshold)
+    return DistanceShaping(float(cfg.agent.gamma), env.params.step_length, env.task.threshold)

@@ -266,6 +266,7 @@ class BaselinePolicy(torch.nn.Module):
         self.v_max = env.params.v_max
         self.w_max = env.params.w_max
         self.t_c = env.params.t_c
+        self.step_length = env.params.step_length
         self.R = env.params.R
         self.task = env.task
         use_map = env.prepared_map is not None and kind in ("auto", "planner")
@@ -291,7 +292,7 @@ class BaselinePolicy(torch.nn.Module):
         else:
             aim, to_go = goal, None
         local = to_motor_frame(pose, aim)
-        step = self.v_max * self.t_c
+        step = self.step_length
         p = self.params
         if self.timed and self.motor != "rotor":
             # wait at the hold point: d_hold from the target, on the motor's side of it (so a

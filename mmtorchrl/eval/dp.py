@@ -292,7 +292,7 @@ class TransportDP:
                 break
         self.q = q
         self.gain = float(rho)
-        self.ceiling = self.gain / (params.v_max * params.t_c)
+        self.ceiling = self.gain / params.step_length
 
     def action(self, phi: torch.Tensor) -> torch.Tensor:
         """Greedy normalised action (N, action_dim) at heading errors phi (N,) (nearest grid point)."""

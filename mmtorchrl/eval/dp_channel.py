@@ -142,7 +142,7 @@ class ChannelTransportDP:
         from tqdm.auto import tqdm
 
         new = self.step(self.nodes)  # (S, A, M, 3)
-        reward = (new[..., 1] - self.nodes[:, None, None, 1]) / (self.params.v_max * self.params.t_c)
+        reward = (new[..., 1] - self.nodes[:, None, None, 1]) / self.params.step_length
         idx, wts = self._corners(new)
         S = self.nodes.shape[0]
         h = torch.zeros(S, dtype=torch.float64)
@@ -166,7 +166,7 @@ class ChannelTransportDP:
     def q_values(self, pose: torch.Tensor) -> torch.Tensor:
         """Mean progress + bias of one real physics step, (N, A), from poses (N, 3)."""
         new = self.step(pose)
-        reward = (new[..., 1] - pose[:, None, None, 1]) / (self.params.v_max * self.params.t_c)
+        reward = (new[..., 1] - pose[:, None, None, 1]) / self.params.step_length
         idx, wts = self._corners(new)
         return (reward + (wts * self.h[idx]).sum(0)).mean(-1)
 

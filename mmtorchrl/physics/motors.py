@@ -47,6 +47,11 @@ class MotorParams:
         return self.v_max / self.R
 
     @property
+    def step_length(self) -> float:
+        """Distance v_max t_c covered in one control step at full speed (noise-free)."""
+        return self.v_max * self.t_c
+
+    @property
     def mobility(self) -> float:
         """D_t / kT (Stokes-Einstein): velocity per unit force."""
         return self.D_t / self.kT
