@@ -258,3 +258,16 @@ def test_channel_period_time_per_column(all_run, capsys):
     first = rows[0]["policy"]
     expect = sum(float(r["tau_per_period"]) for r in rows if r["policy"] == first and r["world"] == "square_channel")
     assert sums[0].split("|")[2].strip() == f"{expect:.3f}"
+
+
+def test_blind_policy_in_a_channel_gets_a_note(capsys):
+    """A free-space policy (no sensor input) evaluated in a channel: one stderr line says it cannot
+    see the walls; a channel policy and a baseline get none."""
+    from mmtorchrl.eval.protocols import _note_if_blind
+
+    blind, sees, base = resolve_policies(["free_translator", "cross_translator", "baseline@translator"])
+    assert _note_if_blind(blind, ["cross_channel"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot see the walls" in err[0] and "world=free_space" in err[0]
+    assert not _note_if_blind(sees, ["cross_channel"]) and not _note_if_blind(base, ["cross_channel"])
+    assert capsys.readouterr().err == ""

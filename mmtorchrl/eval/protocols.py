@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import os
+import sys
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -398,6 +399,18 @@ def localization(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     return res
 
 
+def _note_if_blind(entry: PolicyEntry, worlds) -> bool:
+    """One stderr line when a learned policy whose network ignores the sensor (a free-space
+    recipe's `mlp` encoder) runs in a world with obstacles: it cannot see the walls. Returns
+    whether it printed."""
+    net = getattr(entry.make(None), "net", None) if not entry.is_baseline else None
+    if net is None or getattr(net, "uses_sensor", True):
+        return False
+    print(f"note: {entry.label} has no sensor input (trained on world={entry.meta.get('world')}, "
+          f"agent.encoder={net.encoder}): in {', '.join(worlds)} it cannot see the walls", file=sys.stderr)
+    return True
+
+
 @torch.no_grad()
 def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     """Fig. 5: trajectories in the finite square and cross channels (a-d), transport in the
@@ -412,6 +425,7 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     periods = {w: [] for w in worlds}  # (label, time per column, occupancy) in one period of the unbounded channel
     period_maps = {}  # world -> the obstacle map of that period
     for e in entries:
+        _note_if_blind(e, worlds)
         per_world = {}
         for world in worlds:
             goal = torch.tensor([CHANNEL_GOALS[world]])
