@@ -103,7 +103,7 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
     if name in ("last", "best") and len(parts) >= 3:  # <run dir>/checkpoints/last.pt: name it by the run
         name = f"{parts[-3]}/{name}"
     return PolicyEntry(spec, f"{motor_label(meta['motor'], meta['R'])} ({name})", meta,
-                       lambda env, kind_override=None: policy)
+                       lambda env, kind_override=None: policy, extra=dict(net=getattr(policy, "net", None)))
 
 
 def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) -> list:
@@ -403,8 +403,8 @@ def _note_if_blind(entry: PolicyEntry, worlds) -> bool:
     """One stderr line when a learned policy whose network ignores the sensor (a free-space
     recipe's `mlp` encoder) runs in a world with obstacles: it cannot see the walls. Returns
     whether it printed."""
-    net = getattr(entry.make(None), "net", None) if not entry.is_baseline else None
-    if net is None or getattr(net, "uses_sensor", True):
+    net = entry.extra.get("net")  # a learned policy's NetConfig (resolve_policy); baselines have none
+    if net is None or net.uses_sensor:
         return False
     print(f"note: {entry.label} has no sensor input (trained on world={entry.meta.get('world')}, "
           f"agent.encoder={net.encoder}): in {', '.join(worlds)} it cannot see the walls", file=sys.stderr)
