@@ -471,6 +471,14 @@ def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys
     assert "first evaluation with success >= 0.00: 128 frames" in capsys.readouterr().out
     assert runlog.main([str(tmp_path / "missing")]) == 2
     assert "no TensorBoard folder" in capsys.readouterr().err
+    # any logged scalar by frames: the evaluations' success as in the history; an unknown tag names the logged ones
+    assert runlog.main([str(tmp_path), "--scalar", "eval/success_rate"]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[2:]
+    assert [(int(r.split("|")[1]), float(r.split("|")[2])) for r in rows] == \
+        [(h["frames"], pytest.approx(h["success_rate"])) for h in hist]
+    assert runlog.main([str(tmp_path), "--scalar", "train/nothing"]) == 2
+    err = capsys.readouterr().err
+    assert "train/nothing" in err and "eval/success_rate" in err and len(err.strip().splitlines()) == 1
     # the learning curve: its evaluation points are the run's evaluations
     fig = runlog.learning_curve_figure(tmp_path)
     lines = {ln.get_label(): ln for ax in fig.axes for ln in ax.get_lines()}

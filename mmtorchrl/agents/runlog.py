@@ -5,6 +5,7 @@ run's TensorBoard events.
     python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
     python -m mmtorchrl.agents.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
     python -m mmtorchrl.agents.runlog <run dir> --plot         # (re)draw <run dir>/learning_curve.png
+    python -m mmtorchrl.agents.runlog <run dir> --scalar train/bc_pretrain_loss   # any logged scalar by frames
     python -m mmtorchrl.agents.runlog outputs/multirun/<time> --plot  # + sweep_curves.png: every run's evaluations
 
 Every training run draws learning_curve.png into its run dir when it ends (train.py; needs
@@ -98,6 +99,14 @@ def _scalars(run_dir) -> dict:
     """{tag: (steps, values)} of a run's TensorBoard scalars."""
     ea = _events(run_dir)
     return {t: ([e.step for e in ea.Scalars(t)], [e.value for e in ea.Scalars(t)]) for t in ea.Tags()["scalars"]}
+
+
+def scalar_table(run_dir, tag: str) -> str:
+    """Markdown table of one logged scalar against frames, or a ConfigError naming the logged tags."""
+    sc = _scalars(run_dir)
+    if tag not in sc:
+        raise ConfigError(f"--scalar: {run_dir} logged no {tag!r}; logged: {', '.join(sorted(sc))}")
+    return "\n".join([f"| frames | {tag} |", "|---|---|"] + [f"| {f} | {v:.6g} |" for f, v in zip(*sc[tag])])
 
 
 def learning_curve(run_dir, path=None) -> Path:
@@ -233,9 +242,14 @@ def main(argv=None) -> int:
     ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
     ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png (a sweep: "
                     "<sweep dir>/sweep_curves.png)")
+    ap.add_argument("--scalar", default=None, help="print this logged TensorBoard scalar by frames instead "
+                    "(e.g. train/bc_pretrain_loss)")
     a = ap.parse_args(argv)
     one_run = (Path(a.run_dir) / "tb").is_dir()
     try:
+        if a.scalar is not None:
+            print(scalar_table(a.run_dir, a.scalar))
+            return 0
         if a.plot and one_run:
             print(learning_curve(a.run_dir))
         if not one_run and Path(a.run_dir).is_dir():
