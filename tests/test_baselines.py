@@ -129,7 +129,9 @@ def test_timed_rotor_waits():
     td = start_state(env, torch.zeros(3), torch.tensor([20.0, 20.0]))
     r = rollout(env, make_baseline(env), td, 150, record_every=None, stop_on_arrival=True, progress=False)
     fa = r["first_arrival"]
-    assert (fa[~torch.isnan(fa)] >= 5.0 - 1e-6).float().mean() > 0.9
+    arrived = ~torch.isnan(fa)
+    assert arrived.float().mean() >= 0.8
+    assert (fa[arrived] >= 5.0 - 1e-6).float().mean() > 0.9
 
 
 def test_parse_baseline_names():

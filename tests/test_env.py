@@ -233,17 +233,22 @@ def test_works_inside_torchrl_collector_and_keeps_every_motor_busy():
 
 
 def test_localization_never_terminates_and_max_steps_none_never_truncates():
-    env = MotorEnv(motor="full_control", task="localization", num_envs=4, max_steps=None, seed=0)
-    td = env.reset(TensorDict(pose=torch.zeros(4, 3), desired_goal=torch.zeros(4, 2), batch_size=[4]), set_state=True)
+    """No propulsion at the target: the motor only diffuses, so the fraction of steps rewarded
+    (inside the 1a circle) is, averaged over k = 1..300 control steps, 1 - exp(-1 / (4 D_t k t_c))."""
+    n, steps = 2000, 300
+    env = MotorEnv(motor="full_control", task="localization", num_envs=n, max_steps=None, seed=0)
+    td = env.reset(TensorDict(pose=torch.zeros(n, 3), desired_goal=torch.zeros(n, 2), batch_size=[n]), set_state=True)
     rewards = []
-    for _ in range(300):
-        td["action"] = torch.zeros(4, 2)  # no propulsion: the motor just diffuses around the target
+    for _ in range(steps):
+        td["action"] = torch.zeros(n, 2)  # (w', v') = (0, 0): no propulsion
         out = env.step(td)
         assert not out["next", "done"].any()
         rewards.append(out["next", "reward"])
         td = out["next"]
     frac = torch.cat(rewards).mean().item()
-    assert 0.05 < frac < 0.9  # in and out of the 1a circle by diffusion
+    t = torch.arange(1, steps + 1, dtype=torch.float64) * env.params.t_c
+    theory = (1 - torch.exp(-env.task.threshold ** 2 / (4 * env.params.D_t * t))).mean().item()  # ~0.033
+    assert frac == pytest.approx(theory, rel=0.1)
 
 
 def test_reset_to_a_pose_inside_an_obstacle_is_refused():
@@ -261,3 +266,65 @@ def test_runs_on_cuda(world):
     env = MotorEnv(motor="rotor", world=world, num_envs=64, device="cuda")
     r = env.rollout(5)
     assert r.device.type == "cuda" and torch.isfinite(r["next", "pose"]).all()
+
+
+def _drive(env, action, steps, pose=None):
+    """Poses (steps+1, N, 3) of a MotorEnv driven with one fixed normalised action."""
+    n = env.batch_size[0]
+    pose = torch.zeros(n, 3, dtype=torch.float32) if pose is None else pose
+    td = env.reset(TensorDict(pose=pose, desired_goal=torch.full((n, 2), 1e4), batch_size=[n]), set_state=True)
+    poses = [td["pose"].clone()]
+    for _ in range(steps):
+        td["action"] = action.expand(n, -1).clone()
+        td = env.step(td)["next"]
+        poses.append(td["pose"].clone())
+    return torch.stack(poses)
+
+
+def test_action_mapping_of_each_motor_through_the_env():
+    """SPEC Eqs. 1-3 as the env maps the normalised action: a noise-free rotor with w' = 1 circles
+    with radius R (within 1%); a translator keeps its heading and advances v_max t_c per step;
+    full-control (w', v') = (0, 1) advances v_max t_c; out-of-range actions act as the clipped ones."""
+    R = 3.0
+    rotor = MotorEnv("rotor", R=R, num_envs=1, brownian=False, max_steps=None)
+    xy = _drive(rotor, torch.tensor([[1.0]]), 12)[:, 0, :2].double()  # 12 x 2a > 2 pi R: one full turn
+    r = (xy - torch.tensor([0.0, R], dtype=torch.float64)).norm(dim=-1)
+    assert ((r - R).abs() < 0.01 * R).all(), r
+
+    trans = MotorEnv("translator", num_envs=1, brownian=False, max_steps=None)
+    step = trans.params.step_length
+    p = _drive(trans, torch.tensor([[1.0]]), 5, pose=torch.tensor([[0.0, 0.0, 0.7]]))[:, 0]
+    assert torch.allclose(p[:, 2], torch.full((6,), 0.7))
+    d = p[1:, :2] - p[:-1, :2]
+    assert torch.allclose(d, step * torch.tensor([math.cos(0.7), math.sin(0.7)]).expand(5, 2), atol=1e-5)
+
+    fc = MotorEnv("full_control", num_envs=1, brownian=False, max_steps=None)
+    p = _drive(fc, torch.tensor([[0.0, 1.0]]), 3)[:, 0]
+    assert torch.allclose(p[:, 0], torch.arange(4.0) * step, atol=1e-5) and (p[:, 1:] == 0).all()
+
+    for motor, big, clipped in (("full_control", [[5.0, 7.0]], [[1.0, 1.0]]), ("full_control", [[-3.0, -2.0]], [[-1.0, 0.0]]),
+                                ("rotor", [[-4.0]], [[-1.0]]), ("translator", [[9.0]], [[1.0]])):
+        env = MotorEnv(motor, num_envs=1, brownian=False, max_steps=None)
+        assert torch.equal(_drive(env, torch.tensor(big), 3), _drive(env, torch.tensor(clipped), 3)), motor
+
+
+def test_brownian_switches_act_separately():
+    """rotational noise only: each step is a path of length v_max t_c along a diffusing heading
+    (displacement <= 2a, <|dr|^2> = 2 v^2/D_r^2 (D_r t - 1 + e^{-D_r t}), Var dtheta = 2 D_r t_c); translational only: the heading stays and the
+    displacement about the drift has <|dr|^2> = 4 D_t t_c."""
+    n = 4000
+    rot = MotorEnv("full_control", num_envs=n, translational_noise=False, rotational_noise=True, max_steps=None, seed=1)
+    p = _drive(rot, torch.tensor([[0.0, 1.0]]), 1)
+    step = rot.params.step_length
+    d = (p[1, :, :2] - p[0, :, :2]).norm(dim=-1)
+    assert (d <= step + 1e-5).all()
+    x = rot.params.D_r * rot.params.t_c  # end-to-end of a path of length v t_c with a diffusing heading
+    assert (d ** 2).mean().item() == pytest.approx(2 * step ** 2 * (x - 1 + math.exp(-x)) / x ** 2, rel=0.01)
+    dth = p[1, :, 2] - p[0, :, 2]
+    assert dth.var().item() == pytest.approx(2 * rot.params.D_r * rot.params.t_c, rel=0.1)
+
+    tr = MotorEnv("full_control", num_envs=n, translational_noise=True, rotational_noise=False, max_steps=None, seed=2)
+    p = _drive(tr, torch.tensor([[0.0, 1.0]]), 1)
+    assert (p[1, :, 2] == 0).all()
+    dev = p[1, :, :2] - p[0, :, :2] - torch.tensor([tr.params.step_length, 0.0])
+    assert (dev ** 2).sum(-1).mean().item() == pytest.approx(4 * tr.params.D_t * tr.params.t_c, rel=0.1)

@@ -29,5 +29,6 @@ def test_gpu_scale_runs_on_cpu(capsys):
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_gpu_scale_sync_audit_on_cuda():
+    """Issue 6: no host round-trips in the hot loop (env steps, partial resets, trainer updates)."""
     found = _module().sync_section("cuda", 256)
-    assert isinstance(found, dict)
+    assert not found, dict(found)

@@ -53,7 +53,9 @@ def test_active_brownian_msd_and_rotational_decorrelation():
         theory = 4 * Dt * t + 2 * v * v * (t - 1 + math.exp(-t))
         assert msd == pytest.approx(theory, rel=0.05), (t, msd, theory)
         c = torch.cos(th[:, k]).mean().item()
-        assert c == pytest.approx(math.exp(-t), abs=0.02), (t, c)
+        # sampling error of the mean of cos(dtheta) over n motors: Var = (1 + e^{-4t})/2 - e^{-2t}
+        sd = math.sqrt(((1 + math.exp(-4 * t)) / 2 - math.exp(-2 * t)) / th.shape[0])
+        assert abs(c - math.exp(-t)) < 4 * sd, (t, c, math.exp(-t), sd)
 
 
 def test_translator_with_zero_propulsion_diffuses():

@@ -99,6 +99,7 @@ def test_her_ratio_zero_and_bad_config():
 def test_episodes_spanning_batches_are_held_until_they_end():
     env, batches = _collect(T=3, batches=6, max_steps=7)
     her = HindsightRelabeller(env.goal_outcome, her_ratio=0.5, with_source=True)
+    emitted = 0
     for b in batches:
         out = her(b)
         if out.numel():
@@ -106,6 +107,8 @@ def test_episodes_spanning_batches_are_held_until_they_end():
             tids = out.get(("collector", "traj_ids"))
             for t in tids.unique():
                 assert out[tids == t].get(("next", "done")).any()
+                emitted += 1
+    assert emitted > 0  # episodes of up to 7 steps over 3-step batches: some did end and come out
     assert her.carry is None or her.carry.shape[1] < 7
 
 
@@ -125,6 +128,45 @@ def test_priorities_move_after_update_and_full_buffer_samples():
     rb.update_tensordict_priority(batch)
     after = torch.as_tensor(rb.sampler._sum_tree[idx])
     assert not torch.allclose(before, after)
-    # higher TD error -> higher priority -> sampled more often
     rb.extend(TensorDict(x=torch.zeros(4, 1), batch_size=[4]))
     assert rb.sample().shape[0] == 16
+
+
+def test_higher_td_error_is_sampled_more_often():
+    """alpha = 0.7: one item given 100x the others' TD error is drawn ~100**0.7 = 25x as often."""
+    torch.manual_seed(0)
+    rb = _filled_buffer(n=64)
+    everyone = torch.arange(64)
+    rb.update_priority(everyone, torch.ones(64))
+    rb.update_priority(torch.tensor([5]), torch.tensor([100.0]))
+    draws = torch.cat([rb.sample().get("index") for _ in range(250)])  # 4000 draws
+    share = (draws == 5).float().mean().item()
+    expected = 100 ** 0.7 / (63 + 100 ** 0.7)  # ~0.28 (uniform: 1/64 = 0.016)
+    assert share == pytest.approx(expected, rel=0.15)
+
+
+def test_trainer_update_writes_the_losss_td_error_as_priority(tmp_path):
+    """`Trainer.update` feeds the loss's TD errors back: afterwards the sampled rows (relabelled ones
+    included) hold (|td_error| + eps)^alpha in the sum tree, and no other row changed."""
+    from test_train import _cfg
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(_cfg("train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr.run()
+    sampler = tr.replay.sampler
+    n = len(tr.replay)
+    before = torch.as_tensor(sampler._sum_tree[torch.arange(n)]).clone()
+    seen = []
+    sample = tr.replay.sample
+    tr.replay.sample = lambda *a, **k: seen.append(sample(*a, **k)) or seen[-1]
+    tr.update()
+    (batch,) = seen
+    idx, td = batch.get("index"), batch.get("td_error").detach()
+    after = torch.as_tensor(sampler._sum_tree[torch.arange(n)])
+    once = [i for i in idx.unique().tolist() if int((idx == i).sum()) == 1]
+    pos = torch.tensor([int((idx == i).nonzero()[0]) for i in once])
+    expected = (td[pos].abs() + sampler._eps) ** sampler._alpha
+    assert torch.allclose(after[once], expected.to(after.dtype), rtol=1e-4)
+    untouched = torch.ones(n, dtype=torch.bool)
+    untouched[idx] = False
+    assert untouched.any() and torch.equal(after[untouched], before[untouched])

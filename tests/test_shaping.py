@@ -89,14 +89,36 @@ def test_make_shaping_errors_name_the_field():
 
 def test_training_with_shaping_runs_and_stores_the_env_reward(tmp_path):
     """A tiny run with agent.shaping=distance: the replay keeps SPEC's 0/1 rewards (only the sampled
-    batch is shaped) and the critic sees rewards that are not all 0/1."""
+    batch is shaped) and the loss inside `Trainer.update` receives the shaped rewards, r + gamma Phi(s') - Phi(s)."""
     from mmtorchrl.agents.trainer import Trainer
 
     tr = Trainer(_cfg("agent.shaping=distance", "train.logger.tensorboard=false"), run_dir=tmp_path)
     s = tr.run()
     assert s["updates"] > 0
-    batch = tr.replay.sample()
-    stored = batch["next", "reward"]
+    stored = tr.replay.sample()["next", "reward"]
     assert ((stored == 0) | (stored == 1)).all()
-    shaped = tr.shaping(batch.clone())["next", "reward"]
+
+    seen = []
+    loss = tr.loss
+
+    class Spy(torch.nn.Module):  # what the update hands the DDPG loss
+        def __init__(self):
+            super().__init__()
+            self.inner = loss
+
+        def forward(self, batch):
+            seen.append(batch.clone())
+            return self.inner(batch)
+
+    tr.loss = Spy()
+    tr.update()
+    (batch,) = seen
+    shaped = batch["next", "reward"]
     assert not ((shaped == 0) | (shaped == 1)).all()
+    # undo the shaping with the same potential: SPEC's 0/1 reward comes back
+    shaping = DistanceShaping(tr.cfg.agent.gamma, tr.env.params.step_length, tr.env.task.threshold)
+    phi = shaping.potential(batch["pose"], batch["desired_goal"])
+    phi_next = shaping.potential(batch["next", "pose"], batch["desired_goal"])
+    alive = (~batch["next", "terminated"]).float()
+    raw = shaped - float(tr.cfg.agent.gamma) * phi_next * alive + phi
+    assert torch.allclose(raw, raw.round(), atol=1e-5) and ((raw.round() == 0) | (raw.round() == 1)).all()

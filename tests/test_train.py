@@ -557,6 +557,35 @@ def test_foreach_soft_update_equals_torchrl_soft_update(agent):
         assert any(not torch.equal(before[k], s0[k]) for k in targets)  # it moved
 
 
+def test_default_target_update_moves_targets_by_tau_towards_the_sources():
+    """The paper's beta = agent.tau = 0.01 in the direction SPEC means: after one update every target
+    parameter is target + 0.01 (source - target), not 0.99 of the way (torchrl's eps = 1 - tau)."""
+    from mmtorchrl.agents.factories import make_actor_critic, make_loss, make_net_config
+    from mmtorchrl.factories import make_env
+
+    cfg = _cfg()
+    assert cfg.agent.tau == 0.01
+    env = make_env(cfg)
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(make_net_config(cfg, env), "cpu")
+    loss, updater = make_loss(cfg, actor, critic, env.action_spec)
+    updater.step()  # torchrl's first step (initialisation checks)
+    state = loss.state_dict()
+    pairs = [(k, k.replace("target_", "", 1)) for k in state if "target_" in k and k.replace("target_", "", 1) in state]
+    assert pairs
+    with torch.no_grad():
+        for _, src in pairs:
+            state[src].add_(1.0)  # move every source parameter away from its target by exactly 1
+    state = loss.state_dict()
+    before = {k: state[k].clone() for k, _ in pairs}
+    sources = {k: state[src].clone() for k, src in pairs}
+    updater.step()
+    after = loss.state_dict()
+    for k, _ in pairs:
+        expected = before[k] + 0.01 * (sources[k] - before[k])
+        assert torch.allclose(after[k], expected, atol=1e-6), k
+
+
 @pytest.mark.parametrize("agent", ["ddpg", "td3"])
 def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
     """The pre-activation the penalty uses is the one of the loss's actor forward on the sampled batch:
@@ -703,3 +732,68 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
         Trainer(_cfg("world=square_channel", "env.sensor_size=12", "collector.demo_frames=64",
                      "collector.demo_baseline=dp", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),
                 run_dir=tmp_path / "c").run()
+
+
+def test_ou_exploration_is_per_env_reset_at_is_init_annealed_and_clipped(tmp_path):
+    """The exploration wiring (make_exploration_policy, TorchRL's OU module with agent.noise): one
+    independent OU process per env and action dimension, x <- x - theta x dt + sigma sqrt(dt) xi,
+    scaled by eps and carried from step to step in the tensordict (as the collector does), restarted
+    from zero at is_init; the scale falls linearly from eps_init to eps_end over anneal_frames (the
+    trainer steps it by the frames collected); actions stay inside the action spec."""
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictModule
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from mmtorchrl.agents import make_train_env
+    from mmtorchrl.agents.factories import make_exploration_policy
+    from mmtorchrl.agents.trainer import Trainer
+
+    # a small scale keeps the clipping to the action box out of the variance checks
+    cfg = _cfg("agent.noise.anneal_frames=1000", "agent.noise.eps_init=0.2", "agent.noise.eps_end=0.02")
+    n = 4000
+    spec = make_train_env(MotorEnv("full_control", num_envs=n)).action_spec
+    centre = torch.tensor([0.0, 0.5])  # the middle of full-control's box [-1, 1] x [0, 1]
+    actor = TensorDictModule(lambda obs: centre.expand(obs.shape[0], 2).clone(), in_keys=["obs"], out_keys=["action"])
+    policy, ou = make_exploration_policy(cfg, actor, spec)
+    sigma, theta, dt, eps = cfg.agent.noise.sigma, cfg.agent.noise.theta, cfg.agent.noise.dt, cfg.agent.noise.eps_init
+    torch.manual_seed(0)
+    td = TensorDict(obs=torch.zeros(n, 1), batch_size=[n])
+
+    def act(is_init):
+        td.set("is_init", is_init.reshape(n, 1))
+        with set_exploration_type(ExplorationType.RANDOM):
+            return (policy(td)["action"] - centre) / eps
+
+    one = sigma * dt ** 0.5  # one increment from zero
+    first = act(torch.ones(n, dtype=torch.bool))
+    assert first.std(0).numpy() == pytest.approx([one] * 2, rel=0.05)
+    noise = [first]
+    for _ in range(19):
+        noise.append(act(torch.zeros(n, dtype=torch.bool)))
+    k = torch.arange(20)
+    var20 = one ** 2 * ((1 - theta * dt) ** (2 * k)).sum().item()  # the OU variance after 20 steps
+    assert noise[-1].var(0).numpy() == pytest.approx([var20] * 2, rel=0.1)
+    lag1 = torch.corrcoef(torch.stack([noise[-2][:, 0], noise[-1][:, 0]]))[0, 1].item()
+    assert lag1 > 0.9  # an OU process, not white noise
+    assert abs(torch.corrcoef(noise[-1].T)[0, 1].item()) < 0.05  # action dimensions independent
+    assert abs(torch.corrcoef(torch.stack([noise[-1][:-1, 0], noise[-1][1:, 0]]))[0, 1].item()) < 0.05  # envs too
+    half = torch.arange(n) < n // 2
+    again = act(half)  # the first half restarts its episode
+    assert again[half].std(0).numpy() == pytest.approx([one] * 2, rel=0.05)
+    assert again[~half].std(0).min().item() > 2 * one
+
+    assert float(ou.eps) == pytest.approx(eps)
+    ou.step(500)
+    assert float(ou.eps) == pytest.approx((cfg.agent.noise.eps_init + cfg.agent.noise.eps_end) / 2, abs=1e-5)
+    ou.step(600)
+    assert float(ou.eps) == pytest.approx(cfg.agent.noise.eps_end, abs=1e-6)  # and stays there
+
+    big = TensorDictModule(lambda obs: torch.full((obs.shape[0], 2), 5.0), in_keys=["obs"], out_keys=["action"])
+    clipped, _ = make_exploration_policy(cfg, big, spec)
+    with set_exploration_type(ExplorationType.RANDOM):
+        a = clipped(TensorDict(obs=torch.zeros(n, 1), is_init=torch.ones(n, 1, dtype=torch.bool), batch_size=[n]))["action"]
+    assert spec.is_in(a) and (a <= 1.0).all()
+
+    tr = Trainer(_cfg("agent.noise.anneal_frames=512", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr.run()  # 256 frames collected: the scale is halfway from 1.0 to 0.1
+    assert float(tr.ou.eps) == pytest.approx(1.0 - 0.9 * 256 / 512, abs=1e-5)

@@ -82,6 +82,8 @@ def test_periodic_channel_runs_past_one_period_and_stays_valid():
 
 
 def test_thin_user_map_walls_hold_at_high_noise():
+    """A one-pixel line (x = 20, y = 5..34) at lambda = 2: translators pushed at it from x = 15
+    must never jump through it within a control step (checked every step, not only at the end)."""
     grid = np.zeros((40, 40), dtype=np.uint8)
     grid[20, 5:35] = 1  # a one-pixel line
     omap = prepare_map(grid, sensor_size=10)
@@ -89,10 +91,40 @@ def test_thin_user_map_walls_hold_at_high_noise():
     g = torch.Generator().manual_seed(9)
     n = 500
     pose = torch.tensor([[15.0, 20.0, 0.0]]).repeat(n, 1)
-    below = pose[:, 0] < 20
+    tunnelled = pressed = 0
     for _ in range(50):
+        before = pose
         pose = channel_step(pose, torch.zeros(n), torch.full((n,), p.v_max), p, omap, generator=g)
         _check_valid(omap, pose)
-    # nobody tunnelled through the line while it stood between them and the other side
-    crossed = (pose[:, 0] > 20) & (pose[:, 1] > 8) & (pose[:, 1] < 32)
-    assert below.all() and crossed.float().mean() < 0.5
+        # both ends of the step well inside the line's span (it blocks y in [3, 36]): going around
+        # its end and back within one step would take > 12a sideways
+        inside = (before[:, 1] > 10) & (before[:, 1] < 30) & (pose[:, 1] > 10) & (pose[:, 1] < 30)
+        tunnelled += int((inside & ((before[:, 0] < 20) != (pose[:, 0] < 20))).sum())
+        pressed += int((inside & (pose[:, 0] > 17.5)).sum())
+    assert tunnelled == 0
+    assert pressed > 1000  # the motors really were pushed against the line
+
+
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+def test_channel_step_equals_the_per_substep_eq7_reference_near_a_wall(backend):
+    """Motors 2.03-2.45a from the side wall's pixel centres (inside the 2.5a cut-off, no contact),
+    moving along it: `channel_step` equals the naive per-substep Euler loop with Eq. 7 as its force
+    (`reference_step(force_fn=obstacle_force)`), and the force really pushed them off the wall."""
+    from mmtorchrl.physics import obstacle_force
+    from mmtorchrl.physics.integrators import reference_step
+
+    omap = prepare_map(square_channel(), sensor_size=30)
+    p = make_motor_params("full_control", translational_noise=False, rotational_noise=False)
+    n = 8
+    x0 = torch.linspace(3.03, 3.45, n, dtype=torch.float64)  # wall pixel centres at x = 1 (rows 0-1)
+    pose = torch.stack([x0, torch.full((n,), 15.0, dtype=torch.float64),
+                        torch.linspace(math.pi / 2 - 0.05, math.pi / 2 + 0.05, n, dtype=torch.float64)], -1)
+    w = torch.linspace(-0.5, 0.5, n, dtype=torch.float64) * p.w_max * 0.1
+    v = torch.full((n,), p.v_max, dtype=torch.float64)
+    noise = torch.zeros(n, p.n_substeps, 3, dtype=torch.float64)
+    fast = channel_step(pose, w, v, p, omap, noise=noise, backend=backend)
+    ref = reference_step(pose, w, v, p, noise, force_fn=lambda xy: obstacle_force(omap, xy))
+    assert torch.allclose(fast, ref, atol=1e-9, rtol=0), (fast - ref).abs().max()
+    free = reference_step(pose, w, v, p, noise)  # the same motion without the wall
+    push = fast[:, 0] - free[:, 0]
+    assert (push >= -1e-12).all() and push[0] > 0.05  # pushed away from the wall (+x), most at 2.03a
