@@ -47,6 +47,14 @@ def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
               "time/collect", "time/update", "time/frames_per_s"):
         assert k in rec and rec[k] == rec[k], k  # present and not NaN
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    from mmtorchrl.agents.runlog import _events
+
+    ea = _events(tmp_path)  # what TensorBoard will show, read back from the event file
+    scalars = set(ea.Tags()["scalars"])
+    for tag in ("train/actor_loss", "train/critic_loss", "train/noise_scale", "time/frames_per_s", "eval/success_rate"):
+        assert tag in scalars, (tag, sorted(scalars))
+    assert [e.step for e in ea.Scalars("eval/success_rate")][-1] == 256
+    assert "eval/policy_map" in ea.Tags()["images"]
     for png in ("learning_curve.png", "policy_map.png"):  # drawn into the run dir at the end
         assert (tmp_path / png).stat().st_size > 10_000, png
     last = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
@@ -144,6 +152,15 @@ def test_cli_kill_midway_and_resume(tmp_path):
 
     tr = Trainer(cfg, run_dir=run)
     assert tr.frames == frames and tr.updates == ck["updates"] and tr.curriculum.episodes == ck["curriculum"]["episodes"]
+    # networks, targets, optimisers, exploration scale and random streams are the checkpoint's
+    state = tr.loss.state_dict()
+    assert all(torch.equal(state[k], v) for k, v in ck["loss"].items())
+    assert tr.opt_actor.state_dict()["state"].keys() == ck["opt_actor"]["state"].keys()
+    assert all(torch.equal(a["exp_avg"], b["exp_avg"]) for a, b in
+               zip(tr.opt_critic.state_dict()["state"].values(), ck["opt_critic"]["state"].values()))
+    assert torch.equal(tr.ou.eps, ck["ou"]["eps"]) and float(tr.ou.eps) < 1.0  # annealed, not restarted
+    assert torch.equal(tr.env.rng.get_state(), ck["rng"]["env"])
+    assert torch.equal(torch.get_rng_state(), ck["rng"]["torch"])
     size0 = len(tr.replay)
     assert size0 > 0
     s = tr.run()
