@@ -15,18 +15,23 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 
 from mmtorchrl.agents.trainer import train
-from mmtorchrl.cli import check_overrides, one_line_errors
+from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
 @one_line_errors
 def main(cfg):
     summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir)
+    if summary.get("best_eval_success", 0) < 0:  # no evaluation ran (the trainer's "none yet")
+        summary["best_eval_success"] = None
     keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
     print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
+    if summary.get("stop_signal"):  # stopped by Ctrl-C / SIGTERM with last.pt saved: exit as that signal would
+        raise SystemExit(128 + int(summary["stop_signal"]))
     return summary.get("final_eval_success")
 
 
 if __name__ == "__main__":
     check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
+    check_run_dir()  # before Hydra writes .hydra/ into a run dir that is not ours
     main()

@@ -101,3 +101,32 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 fail(f"{ovr.key_or_group}={{}}: Hydra merges it into {ovr.key_or_group} instead of clearing it, so its "
                      f"keys stay ({names}); remove one with ~{ovr.key_or_group}.<key>, or set it: "
                      f"{ovr.key_or_group}.<key>=...")
+
+
+def check_run_dir(argv: list[str] | None = None) -> None:
+    """Exit with one line (status 2) before Hydra starts when a fresh run (no `resume=`) names a
+    `hydra.run.dir` that already holds `checkpoints/last.pt`, or a multirun names a `hydra.sweep.dir`
+    with such runs in it. The trainer refuses those too, but only after Hydra has rewritten the old
+    run's `.hydra/` (its config and the overrides that resume hints are built from)."""
+    from pathlib import Path
+
+    args = sys.argv[1:] if argv is None else argv
+    if any(a.startswith("resume=") for a in args):
+        return
+    multirun = any(a in ("-m", "--multirun") for a in args)
+    key = "hydra.sweep.dir=" if multirun else "hydra.run.dir="
+    given = [a[len(key):] for a in args if a.startswith(key)]
+    if not given or "${" in given[-1]:
+        return
+    where = Path(given[-1]).expanduser()
+    if not multirun and (where / "checkpoints" / "last.pt").exists():
+        print(f"error: hydra.run.dir: {str(where)!r} already holds a run's checkpoints; resume={where} continues "
+              f"that run, or choose another hydra.run.dir", file=sys.stderr)
+        raise SystemExit(2)
+    if multirun and where.is_dir():
+        runs = sorted(p.parent.parent.name for p in where.glob("*/checkpoints/last.pt"))
+        if runs:
+            print(f"error: hydra.sweep.dir: {str(where)!r} already holds runs with checkpoints ({', '.join(runs[:3])}"
+                  f"{', ...' if len(runs) > 3 else ''}); choose another hydra.sweep.dir, or resume a run with "
+                  f"resume=<its dir>", file=sys.stderr)
+            raise SystemExit(2)

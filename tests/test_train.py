@@ -170,6 +170,26 @@ def test_cli_kill_midway_and_resume(tmp_path):
     assert load_checkpoint(last)["frames"] == frames + 256
 
 
+def test_cli_sigterm_saves_exits_143_and_names_the_full_resume_command(tmp_path):
+    """SIGTERM (a cluster's pre-emption notice): last.pt saved, exit status 128 + 15 (a scheduler sees
+    a stopped run, not a finished one), and the hint repeats the run's own overrides, which resume needs."""
+    run = tmp_path / "run"
+    p = _cli(TINY + ["motor=rotor", "collector.total_frames=100000", "train.eval.every_frames=0", f"hydra.run.dir={run}"])
+    last = run / "checkpoints" / "last.pt"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and p.poll() is None and not last.exists():
+        time.sleep(0.5)
+    assert p.poll() is None, p.communicate()[0][-3000:]
+    p.send_signal(signal.SIGTERM)
+    out = p.communicate(timeout=240)[0]
+    assert p.returncode == 128 + signal.SIGTERM, out[-3000:]
+    hint = [line for line in out.splitlines() if line.startswith("stopped at")]
+    assert len(hint) == 1 and "continue with python train.py " in hint[0], out[-3000:]
+    assert "motor=rotor" in hint[0] and "env.num_envs=8" in hint[0] and hint[0].endswith(f"resume={run}")
+    assert "best_eval_success=-1" not in out
+    assert load_checkpoint(last)["meta"]["motor"] == "rotor"
+
+
 def test_cli_run_and_multirun(tmp_path):
     p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={tmp_path / 'single'}"])
     out = p.communicate(timeout=240)[0]
@@ -184,6 +204,15 @@ def test_cli_run_and_multirun(tmp_path):
     assert runs == ["0_rotor_R1_lam0.194_free_space_navigation_seed0", "1_rotor_R3_lam0.194_free_space_navigation_seed0"]
     for r in runs:
         assert mmtorchrl.load_policy(sweep / r / "checkpoints" / "last.pt").meta["R"] in (1.0, 3.0)
+    # a fresh run or sweep into those dirs is refused before Hydra rewrites their .hydra/ (config, overrides)
+    kept = {f: f.read_bytes() for f in [*(tmp_path / "single" / ".hydra").iterdir(), *(sweep / runs[0] / ".hydra").iterdir()]}
+    for args, field in ((["motor=translator", f"hydra.run.dir={tmp_path / 'single'}"], "hydra.run.dir"),
+                        (["-m", "motor=rotor", "motor.R=1,3", f"hydra.sweep.dir={sweep}"], "hydra.sweep.dir")):
+        p = _cli(args)
+        out = p.communicate(timeout=120)[0]
+        assert p.returncode == 2 and out.strip().startswith(f"error: {field}: ") and "already holds" in out, out[-2000:]
+        assert len(out.strip().splitlines()) == 1, out
+    assert all(f.read_bytes() == b for f, b in kept.items())
 
 
 def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
@@ -681,7 +710,10 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
               "agent.mlp_hidden=[32, 32], config has agent.mlp_hidden=[16]"),
              (["motor=rotor", "motor.R=3", "agent=td3"], "agent.loss='ddpg', config has agent.loss='td3'"),
              ([], f"motor='rotor', config has motor='full_control'; continue it with: "
-                  f"python train.py motor=rotor motor.R=3 resume={ck}")]
+                  f"python train.py motor=rotor motor.R=3 resume={ck}"),
+             (["motor=rotor", "motor.R=5"], "motor.R=3.0, config has motor.R=5.0"),  # the run dir's name says R3
+             (["motor=rotor", "motor.R=3", "env.lam=0.5"], "env.lam=0.18"),
+             (["motor=rotor", "motor.R=3", "env.sensor_size=12"], "env.sensor_size=30, config has env.sensor_size=12")]
     for overrides, msg in cases:
         with pytest.raises(ConfigError) as info:
             Trainer(_cfg(*overrides, f"resume={ck}", "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
@@ -704,7 +736,7 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     tr.update = update_then_ctrl_c
     before = signal.getsignal(signal.SIGINT)
     s = tr.run()
-    assert s["interrupted"] and 128 <= s["frames"] < 6400
+    assert s["interrupted"] and s["stop_signal"] == signal.SIGINT and 128 <= s["frames"] < 6400
     assert signal.getsignal(signal.SIGINT) is before  # the previous handler is back
     ck = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert ck["frames"] == s["frames"] and ck["updates"] == s["updates"] and "replay" in ck

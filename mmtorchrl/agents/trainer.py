@@ -83,17 +83,31 @@ def _arrival(ev: dict) -> float:
     return a if a == a else float("inf")
 
 
+def _same(a, b) -> bool:
+    """Equal, numbers to float rounding (a checkpoint's lam is recomputed from D_t)."""
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
 def _resume_command(ck: dict, path) -> str:
     """'; continue it with: python train.py <the run's own overrides> resume=<path>' from the run dir's
     .hydra/overrides.yaml (resume= takes the config from the command line, so the run's overrides
     must be repeated), or '' when the run dir has none."""
     run_dir = Path(ck.get("run_dir") or Path(str(ck["path"])).resolve().parent.parent)
+    command = resume_command(run_dir, path)
+    return f"; continue it with: {command}" if command else ""
+
+
+def resume_command(run_dir, path) -> str | None:
+    """'python train.py <the run's own overrides> resume=<path>' from run_dir/.hydra/overrides.yaml,
+    or None when the run dir has none."""
     try:
-        overrides = OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
+        overrides = OmegaConf.load(Path(run_dir) / ".hydra" / "overrides.yaml")
     except (OSError, ValueError):
-        return ""
+        return None
     keep = [str(o) for o in overrides if not str(o).startswith(("resume=", "hydra.", "hydra/"))]
-    return f"; continue it with: python train.py {' '.join(keep + [f'resume={path}'])}"
+    return f"python train.py {' '.join(keep + [f'resume={path}'])}"
 
 
 class Trainer:
@@ -151,6 +165,7 @@ class Trainer:
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         self.interrupted = False  # set by request_stop (Ctrl-C, SIGTERM): run() stops after its batch
+        self.stop_signal = None  # the signal that asked for it (None: request_stop() from code)
         e = t.eval
         eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
         self.criterion = str(e.get("criterion", "success"))
@@ -168,7 +183,8 @@ class Trainer:
             self.load(cfg.resume)
         elif (self.run_dir / "checkpoints" / "last.pt").exists():  # never overwrite another run's checkpoints
             raise ConfigError(f"run dir: {str(self.run_dir)!r} already holds a run's checkpoints; "
-                              f"resume={self.run_dir} continues that run, or choose another hydra.run.dir")
+                              f"resume={self.run_dir} continues that run, or choose another hydra.run.dir "
+                              f"(hydra.sweep.dir for a multirun)")
         self.curriculum.advance(0, self.env)
 
     # ---- checkpoints --------------------------------------------------------------------------
@@ -197,10 +213,13 @@ class Trainer:
         if missing:
             raise ConfigError(f"resume: {ck['path']!r} is a policy file (shipped or exported), not a training "
                               f"checkpoint: it lacks {', '.join(missing)}; resume from a run's checkpoints/last.pt")
-        for k in ("motor", "world", "task", "W"):
-            if ck["meta"].get(k) != self.env.meta.get(k):
-                raise ConfigError(f"resume: checkpoint trained {k}={ck['meta'].get(k)!r}, config has "
-                                  f"{k}={self.env.meta.get(k)!r}{_resume_command(ck, path)}")
+        fields = {"motor": "motor", "R": "motor.R", "lam": "env.lam", "world": "world", "periodic": "world.periodic",
+                  "task": "task", "W": "env.sensor_size"}  # what the run (and its dir name) is
+        for k, field in fields.items():
+            was, now = ck["meta"].get(k), self.env.meta.get(k)
+            if was is not None and not _same(was, now):
+                raise ConfigError(f"resume: checkpoint trained {field}={was!r}, config has "
+                                  f"{field}={now!r}{_resume_command(ck, path)}")
         # the networks and the loss must be the ones the state was saved from (else a shape error deep in tensordict)
         theirs, ours = ck.get("net") or {}, self.net.to_dict()
         ck_loss = ((ck.get("config") or {}).get("agent") or {}).get("loss")
@@ -459,8 +478,9 @@ class Trainer:
                     break
                 if self.interrupted:  # Ctrl-C / SIGTERM: stop at a batch boundary with everything saved
                     self.save("last.pt", with_replay=bool(t.checkpoint.save_replay))
-                    print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with "
-                          f"resume={self.run_dir}", file=sys.stderr)
+                    how = resume_command(self.run_dir, self.run_dir) or f"resume={self.run_dir} (and this run's overrides)"
+                    print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with {how}",
+                          file=sys.stderr)
                     break
         finally:
             stream.close()  # puts the previous signal handlers back
@@ -491,9 +511,11 @@ class Trainer:
         except Exception as e:  # noqa: BLE001
             print(f"warning: run figures not drawn ({type(e).__name__}: {e})", file=sys.stderr)
 
-    def request_stop(self):
-        """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call)."""
+    def request_stop(self, signum: int | None = None):
+        """Stop after the batch in progress and save last.pt (what Ctrl-C and SIGTERM call, with
+        their signal number: train.py then exits with 128 + it, as a killed process would)."""
         self.interrupted = True
+        self.stop_signal = signum
 
     def beats(self, ev: dict, ref: dict) -> bool:
         """Evaluation `ev` beats `ref` if it succeeds more often, or as often and arrives sooner on
@@ -519,7 +541,7 @@ class Trainer:
         s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
              "replay_size": len(self.replay), "best_eval_success": self.best_success, "best_actor": self.best_actor,
              "run_dir": str(self.run_dir),
-             "interrupted": self.interrupted}
+             "interrupted": self.interrupted, "stop_signal": self.stop_signal}
         if evals:
             s["final_eval_success"] = evals[-1]["eval/success_rate"]
             s["final_eval_arrival_time"] = evals[-1]["eval/mean_arrival_time"]
@@ -539,7 +561,7 @@ class _stop_requests:
             raise KeyboardInterrupt
         print(f"\n{signal.Signals(signum).name}: stopping after this batch and saving checkpoints/last.pt "
               "(Ctrl-C again to abort without saving)", file=sys.stderr)
-        self.trainer.request_stop()
+        self.trainer.request_stop(signum)
 
     def iterate(self, batches):
         if threading.current_thread() is not threading.main_thread():
