@@ -27,6 +27,7 @@ KINDS = {
     ">=0": (False, lambda v: v >= 0, "a number >= 0"),
     "(0,1]": (False, lambda v: 0 < v <= 1, "a number in (0, 1]"),
     "[0,1]": (False, lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+    "(0,pi]": (False, lambda v: 0 < v <= math.pi, "a number in (0, pi]"),
 }
 
 TRAIN_RULES = {
@@ -106,6 +107,12 @@ def check_value(key: str, value, rule):
         ok = float(value).is_integer()  # 3e5 from the command line is the float 300000.0
     if not ok or not test(value):
         raise ConfigError(f"{key}: must be {words}, got {value!r}")
+
+
+def check_fields(obj, rules: dict, prefix: str):
+    """check_value for each field of a dataclass instance `obj` that `rules` names, as `prefix.field`."""
+    for name, rule in rules.items():
+        check_value(f"{prefix}.{name}", getattr(obj, name), rule)
 
 
 def check_config(cfg, rules: dict):

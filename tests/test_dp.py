@@ -10,6 +10,7 @@ from mmtorchrl.envs import MotorEnv
 from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
 from mmtorchrl.eval.dp import DPPolicy, DPSettings, GridValue, action_grid
 from mmtorchrl.eval.protocols import rollout, start_state
+from mmtorchrl.physics import make_motor_params
 
 SMALL = DPSettings(half_width=12.0, spacing=0.5, samples=16)
 
@@ -199,8 +200,22 @@ def test_far_transport_hands_off_grid_targets_to_the_transport_controller():
     assert torch.equal(a[0], near(td.clone())["action"][0])
     assert torch.equal(a[1:], far.fallback.dp.action(torch.tensor([0.0, math.pi, -math.pi / 2])))
     assert a[1].item() == 1.0 and a[2].item() == 0.0
-    with pytest.raises(ConfigError, match="dp far: unknown 'wall'; allowed: steer, transport"):
+    with pytest.raises(ConfigError, match="dp.far: unknown 'wall'; allowed: steer, transport"):
         DPPolicy(env, BaselinePolicy(env, "steer"), dataclasses.replace(SMALL, far="wall"))
     timed = MotorEnv(motor="translator", task="timed_arrival", num_envs=1)
     with pytest.raises(ConfigError, match="dp far: 'transport' ignores the time"):
         DPPolicy(timed, BaselinePolicy(timed, "steer"), dataclasses.replace(SMALL, far="transport"))
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("spacing", 0, "dp.spacing: must be a number > 0"), ("samples", 0, "dp.samples: must be an integer >= 1"),
+    ("w_levels", 1, "dp.w_levels: must be an integer >= 2"), ("horizon", "abc", "dp.horizon: must be a number > 0"),
+    ("objective", "fly", "dp.objective: unknown 'fly'; allowed: auto, arrive, stay"),
+    ("spacing", 40.0, "dp.spacing: must be at most dp.half_width"),
+])
+def test_dp_settings_out_of_range_are_one_line_errors(field, value, message):
+    """Bad DP settings (evaluate's dp.*, collector.demo_dp.*, the dp command's flags) were a
+    ZeroDivisionError or a TypeError deep in the solve; now one line naming the field."""
+    with pytest.raises(ConfigError) as info:
+        DPSettings.resolve("navigation", make_motor_params("full_control"), **{field: value})
+    assert str(info.value).startswith(message) and "\n" not in str(info.value), str(info.value)

@@ -160,6 +160,17 @@ def test_bad_inputs_are_one_line_config_errors(tmp_path):
         with pytest.raises(ConfigError) as e:
             evaluate(_cfg(*bad, "tensorboard=false"), str(tmp_path))
         assert "\n" not in str(e.value)
+    # baseline and DP settings out of range (were TypeErrors / ZeroDivisionError inside the rollout), a policy
+    # listed twice (was merged into one label): refused before any rollout, naming the field
+    for bad, msg in ((["policies=[baseline@translator]", "baseline.cone=abc"], "baseline.cone: must be a number in (0, pi]"),
+                     (["policies=[baseline@rotor]", "baseline.turn_gain=-2"], "baseline.turn_gain: must be a number > 0"),
+                     (["policies=[baseline@rotor]", "baseline.lookahead=0"], "baseline.lookahead: must be an integer >= 1"),
+                     (["policies=[baseline:dp@full_control]", "dp.spacing=0"], "dp.spacing: must be a number > 0"),
+                     (["policies=[free_rotor_R1,free_rotor_R1]"], "policies: 'free_rotor_R1' is listed more than once")):
+        with pytest.raises(ConfigError) as e:
+            evaluate(_cfg("experiment=free_space", *bad, "tensorboard=false"), str(tmp_path / "bad"))
+        assert str(e.value).startswith(msg) and "\n" not in str(e.value), str(e.value)
+    assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").rglob("results.json"))
     with pytest.raises(ConfigError):
         resolve_policies([])
 

@@ -781,6 +781,15 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
         Trainer(_cfg("world=square_channel", "env.sensor_size=12", "collector.demo_frames=64",
                      "collector.demo_baseline=dp", "agent.bc_weight=1.0", "collector.demo_dp.far=transport"),
                 run_dir=tmp_path / "c").run()
+    for bad, msg in ((["collector.demo_dp.spacing=0"], "collector.demo_dp.spacing: must be a number > 0"),
+                     (["collector.demo_dp.half_width=0.5", "collector.demo_dp.spacing=1.0"],
+                      "collector.demo_dp.spacing: must be at most collector.demo_dp.half_width"),
+                     (["+collector.demo_baseline_params.turn_gain=abc"],
+                      "collector.demo_baseline_params.turn_gain: must be a number > 0")):
+        with pytest.raises(ConfigError) as e:  # was a ZeroDivisionError / TypeError inside the demonstrator
+            Trainer(_cfg("collector.demo_frames=64", "collector.demo_baseline=dp", "agent.bc_weight=1.0", *bad),
+                    run_dir=tmp_path / "e").run()
+        assert str(e.value).startswith(msg) and "\n" not in str(e.value), str(e.value)
 
 
 def test_ou_exploration_is_per_env_reset_at_is_init_annealed_and_clipped(tmp_path):

@@ -1,6 +1,8 @@
 """One-object factories from the Hydra config, after TorchRL's sota-implementations/ddpg/utils.py."""
 from __future__ import annotations
 
+import re
+
 import torch
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torchrl.collectors import Collector
@@ -92,13 +94,14 @@ class DemoActor(TensorDictModuleBase):
 def make_demonstrator(cfg, env) -> DemoActor:
     """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.eval.baselines) as a
     DemoActor. Build it once per run: `dp` solves its table here (seconds)."""
-    from ..eval.baselines import BASELINE_KINDS, make_baseline
+    from ..eval.baselines import BASELINE_KINDS, BaselineParams, make_baseline
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
     params = dict(cfg.collector.get("demo_baseline_params") or {})  # BaselineParams fields
+    BaselineParams.check_given(params, "collector.demo_baseline_params")
     dp = {k: v for k, v in (cfg.collector.get("demo_dp") or {}).items() if v is not None}  # DPSettings fields
     settings = None
     if dp:
@@ -109,8 +112,13 @@ def make_demonstrator(cfg, env) -> DemoActor:
             raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
                               f"world=free_space; got demo_baseline={kind!r} in world={env.world!r}; "
                               f"allowed there: all fields null")
-        settings = DPSettings.resolve(env.task.name, env.params, **dp)
-    return DemoActor(make_baseline(env, kind, dp_settings=settings, **params), keys)
+    try:  # the settings' cross-field checks name evaluate's nodes (baseline.*, dp.*): here they are collector's
+        if dp:
+            settings = DPSettings.resolve(env.task.name, env.params, **dp)
+        return DemoActor(make_baseline(env, kind, dp_settings=settings, **params), keys)
+    except ConfigError as exc:
+        msg = re.sub(r"\bbaseline\.", "collector.demo_baseline_params.", str(exc))
+        raise ConfigError(re.sub(r"\bdp\.", "collector.demo_dp.", msg)) from None
 
 
 def make_demo_policy(cfg, demonstrator: DemoActor, action_spec, device="cpu"):

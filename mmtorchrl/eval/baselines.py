@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 import torch
 
-from ..config_rules import check_value
+from ..config_rules import check_fields, check_value
 from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
@@ -56,11 +56,23 @@ class BaselineParams:
     translator_rule: str = "descent"  # translator in a map: "descent" (below) or "cone" at the planner's waypoint
     pose_grid: float = 0.0  # > 0: the baseline reads its position rounded to this grid (1 = the sensor's pixel); 0: exact
 
+    RULES = {"turn_gain": ">0", "speed_exponent": ">=0", "cone": "(0,pi]", "far_distance": ">=0", "aim_radius": ">=0",
+             "aim_slope": ">=0", "lookahead": "int>=1", "wall_penalty": ">=0", "d_hold": ">=0", "loiter_margin": ">=0",
+             "translator_rule": TRANSLATOR_RULES, "pose_grid": ">=0"}  # pose_grid 0: exact; else a spacing in a
+
     def __post_init__(self):
-        check_value("baseline.pose_grid", self.pose_grid, ">=0")  # 0: exact; a grid spacing in a (1 = a pixel)
-        if self.translator_rule not in TRANSLATOR_RULES:
-            raise ConfigError(f"baseline.translator_rule: unknown {self.translator_rule!r}; allowed: "
-                              f"{', '.join(TRANSLATOR_RULES)}")
+        check_fields(self, self.RULES, "baseline")
+
+    @classmethod
+    def check_given(cls, given: dict, field: str = "baseline") -> dict:
+        """`given` (BaselineParams fields from the config node `field`) if every key is a field and
+        every value in its range; else a one-line ConfigError naming the field and what is allowed."""
+        unknown = set(given) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
+        for k, v in given.items():
+            check_value(f"{field}.{k}", v, cls.RULES[k])
+        return given
 
 
 def heading_error(local: torch.Tensor) -> torch.Tensor:

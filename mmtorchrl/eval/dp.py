@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..config_rules import check_fields, check_value
 from ..physics.integrators import free_space_step
 from ..physics.motors import ConfigError, action_to_controls
 
@@ -52,6 +53,16 @@ class DPSettings:
     far: str = "steer"  # untimed: off the grid the steer / cone rule ("steer") or the transport DP's controller
                         # towards the target's direction ("transport", TransportDPPolicy)
 
+    RULES = {"half_width": ">0", "spacing": ">0", "samples": "int>=1", "w_levels": "int>=2", "v_levels": "int>=2",
+             "horizon": ">0", "miss_cost": ">=0", "seed": "int>=0", "objective": ("auto", "arrive", "stay"),
+             "far": ("steer", "transport")}
+
+    def __post_init__(self):
+        check_fields(self, self.RULES, "dp")
+        if self.spacing > self.half_width:
+            raise ConfigError(f"dp.spacing: must be at most dp.half_width ({self.half_width}) for a grid of more "
+                              f"than one node, got {self.spacing}")
+
     @classmethod
     def navigation(cls, **kw) -> "DPSettings":
         return cls(**{"half_width": 14.0, "spacing": 0.25, **kw})
@@ -71,11 +82,13 @@ class DPSettings:
 
     @classmethod
     def check_fields(cls, given: dict, field: str) -> dict:
-        """`given` (DPSettings fields from the config node `field`) if every key is a field; else a
-        one-line ConfigError naming `field` and the allowed fields."""
+        """`given` (DPSettings fields from the config node `field`) if every key is a field and every
+        value in its range (RULES); else a one-line ConfigError naming the field and what is allowed."""
         unknown = set(given) - set(cls.__dataclass_fields__)
         if unknown:
             raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
+        for k, v in given.items():  # each value's range now, before any work (the table is built later)
+            check_value(f"{field}.{k}", v, cls.RULES[k])
         return given
 
     @classmethod
@@ -149,8 +162,6 @@ class DPTable:
         self.grid = GridValue(settings.half_width, settings.spacing)
         self.actions = action_grid(motor, settings)
         objective = settings.objective
-        if objective not in ("auto", "arrive", "stay"):
-            raise ConfigError(f"dp objective: unknown {objective!r}; allowed: auto, arrive, stay")
         self.timed = self.is_timed(task, settings)
         self.stay = objective == "stay"
         if self.timed:
@@ -219,8 +230,6 @@ class DPPolicy(torch.nn.Module):
         if env.prepared_map is not None:
             raise ConfigError("baseline:dp needs world=free_space (its state is the motor-frame target only)")
         settings = settings or DPSettings.for_task(env.task.name)
-        if settings.far not in ("steer", "transport"):
-            raise ConfigError(f"dp far: unknown {settings.far!r}; allowed: steer, transport")
         if settings.far == "transport" and DPTable.is_timed(env.task, settings):  # before the solve
             raise ConfigError("dp far: 'transport' ignores the time, so it cannot finish a timed arrival; "
                               "allowed with task=timed_arrival: steer (or objective arrive / stay)")

@@ -113,6 +113,13 @@ def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) 
         from .dp import DPSettings
 
         DPSettings.check_fields(dp_params, "dp")
+    if baseline_params:
+        from .baselines import BaselineParams
+
+        BaselineParams.check_given(baseline_params, "baseline")
+    twice = sorted({str(s) for s in specs if list(map(str, specs)).count(str(s)) > 1})
+    if twice:
+        raise ConfigError(f"policies: {twice[0]!r} is listed more than once; give each policy once")
     entries = [resolve_policy(s, device, baseline_params=baseline_params, dp_params=dp_params) for s in specs]
     if not entries:
         raise ConfigError("policies: give at least one policy (a checkpoint, a pretrained name or baseline[...])")
