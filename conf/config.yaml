@@ -56,10 +56,10 @@ ship:                     # how `python -m mmtorchrl.ship <run>/checkpoints/best
 resume: null              # path to a checkpoint (or its run dir) to continue training from
 
 hydra:
-  run:                    # one run: outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>
-    dir: outputs/${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}/${now:%Y-%m-%d_%H-%M-%S}
+  run:                    # one run: outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time> (a map file: <world> = map_<its stem>)
+    dir: outputs/${motor.name}_R${motor.R}_lam${env.lam}_${world_tag:${world.name}}_${task.name}_seed${env.seed}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:                  # -m: outputs/multirun/<time>/<job>_<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
     # the job number keeps runs apart when the sweep varies something the name does not show
     # (replay.her_ratio=0.8,0.9): without it they would share one folder and overwrite each other
-    subdir: ${hydra.job.num}_${motor.name}_R${motor.R}_lam${env.lam}_${world.name}_${task.name}_seed${env.seed}
+    subdir: ${hydra.job.num}_${motor.name}_R${motor.R}_lam${env.lam}_${world_tag:${world.name}}_${task.name}_seed${env.seed}

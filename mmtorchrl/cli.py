@@ -74,7 +74,10 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 unknown = [p for p in picked if p not in options and p != "null"]
                 if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
                     allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
-                    fail(f"{key}: unknown option {unknown[0]!r}; allowed: {allowed}")
+                    hint = ""
+                    if key == "world" and ("/" in unknown[0] or unknown[0].lower().endswith((".png", ".npy"))):
+                        hint = f" (a map file: world=map world.name={unknown[0]})"
+                    fail(f"{key}: unknown option {unknown[0]!r}; allowed: {allowed}{hint}")
                 groups.append(line)
             single.append(line)
         try:
@@ -89,7 +92,14 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
             except HydraException:
                 node = None
             keys = f"; keys of {parent or 'the config'}: {', '.join(map(str, node.keys()))}" if hasattr(node, "keys") else ""
-            fail(f"{missing}: no such config key{keys} (a new key: +{missing}=...)")
+            leaf = missing.rpartition(".")[2]
+            try:  # the same key elsewhere (device=cuda for env.device=cuda) is likelier than a new one
+                full = OmegaConf.to_container(compose(config_name=config_name, overrides=groups), resolve=False)
+            except HydraException:
+                full = {}
+            near = [p for p in _key_paths(full) if p.rpartition(".")[2] == leaf and p != missing]
+            hint = f" (did you mean {' or '.join(near[:3])}?)" if near else f" (a new key: +{missing}=...)"
+            fail(f"{missing}: no such config key{keys}{hint}")
         except HydraException:
             return
         for ovr in overrides:  # `key={}` merges into the node instead of clearing it: a silent no-op
@@ -101,6 +111,18 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 fail(f"{ovr.key_or_group}={{}}: Hydra merges it into {ovr.key_or_group} instead of clearing it, so its "
                      f"keys stay ({names}); remove one with ~{ovr.key_or_group}.<key>, or set it: "
                      f"{ovr.key_or_group}.<key>=...")
+
+
+def _key_paths(node, prefix: str = "") -> list[str]:
+    """Dotted paths of every key in a nested dict (hydra's own node left out)."""
+    out = []
+    for k, v in (node.items() if isinstance(node, dict) else []):
+        if k == "hydra" and not prefix:
+            continue
+        path = f"{prefix}{k}"
+        out.append(path)
+        out += _key_paths(v, path + ".")
+    return out
 
 
 def check_run_dir(argv: list[str] | None = None) -> None:

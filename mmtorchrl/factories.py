@@ -18,6 +18,27 @@ def _get(cfg, path: str, default=...):
     return node
 
 
+def world_tag(name) -> str:
+    """A world's name as a run folder shows it: the name itself (free_space, square_channel, ...), or
+    for a map file `map_<its stem>` (`world.name=maps/maze.png` -> map_maze), never a path. The Hydra
+    resolver `${world_tag:${world.name}}` of conf/config.yaml's run dirs."""
+    import os
+
+    name = str(name)
+    if "/" in name or os.sep in name or name.lower().endswith((".png", ".npy")):
+        return "map_" + os.path.splitext(os.path.basename(name.rstrip("/" + os.sep)))[0]
+    return name
+
+
+def register_resolvers() -> None:
+    """The OmegaConf resolvers conf/ uses (once per process; importing mmtorchrl calls it, so
+    Hydra's launchers' worker processes have them too)."""
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("world_tag"):
+        OmegaConf.register_new_resolver("world_tag", world_tag)
+
+
 def make_env(cfg, **overrides):
     """MotorEnv from the composed config (groups motor, world, task and the env node).
 

@@ -227,6 +227,9 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
     ("train.py", "experiment=free_rotor_R1 motor.RR=2", "error: motor.RR: no such config key; keys of motor: name, R,"),
     ("train.py", "-m motor.R=1,3 motor.RRR=1", "error: motor.RRR: no such config key; keys of motor: name, R,"),
     ("train.py", "agent.mlp_hidden=[1,", "error: agent.mlp_hidden=[1,: malformed override"),
+    ("train.py", "device=cuda", "error: device: no such config key (did you mean env.device?)"),
+    ("train.py", "world=maps/maze.png", "error: world: unknown option 'maps/maze.png'; allowed: cross_channel, free_space, "
+                                        "map, square_channel (a map file: world=map world.name=maps/maze.png)"),
     ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
     # accepted by Hydra but a no-op: it merges {} into the recipe's dict (a 2026-12-15 run kept translator_rule: cone)
     ("train.py", "experiment=cross_translator collector.demo_baseline_params={}",

@@ -190,6 +190,25 @@ def test_cli_sigterm_saves_exits_143_and_names_the_full_resume_command(tmp_path)
     assert load_checkpoint(last)["meta"]["motor"] == "rotor"
 
 
+def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
+    """world=map world.name=<path>: the default run dir is outputs/..._map_<stem>_... (it held the whole
+    path: a chain of nested folders), and world_tag leaves the named worlds alone."""
+    import numpy as np
+
+    from mmtorchrl.factories import world_tag
+
+    assert world_tag("square_channel") == "square_channel" and world_tag("maps/maze.png") == "map_maze"
+    grid = np.zeros((40, 40), dtype=np.uint8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 1
+    np.save(tmp_path / "maze.npy", grid)
+    p = _cli(TINY + ["world=map", f"world.name={tmp_path / 'maze.npy'}", "env.sensor_size=12",
+                     "train.eval.every_frames=0", "collector.total_frames=64"], cwd=tmp_path)
+    out = p.communicate(timeout=240)[0]
+    assert p.returncode == 0, out[-3000:]
+    runs = [d.name for d in (tmp_path / "outputs").iterdir()]
+    assert runs == ["full_control_R1.0_lamNone_map_maze_navigation_seed0"], runs
+
+
 def test_cli_run_and_multirun(tmp_path):
     p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={tmp_path / 'single'}"])
     out = p.communicate(timeout=240)[0]
