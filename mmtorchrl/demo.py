@@ -28,9 +28,15 @@ def steer_action(td, motor: str) -> torch.Tensor:
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    motor = argv[0] if argv else "full_control"
-    world = argv[1] if len(argv) > 1 else "square_channel"
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m mmtorchrl.demo", description=__doc__.splitlines()[2].strip() + " "
+                                + " ".join(x.strip() for x in __doc__.splitlines()[3:4]))
+    p.add_argument("motor", nargs="?", default="full_control", help="full_control (default), rotor or translator")
+    p.add_argument("world", nargs="?", default="square_channel",
+                   help="square_channel (default), cross_channel, free_space or a .png/.npy map file")
+    a = p.parse_args(sys.argv[1:] if argv is None else argv)
+    motor, world = a.motor, a.world
     n = 4
     env = MotorEnv(motor=motor, world=world, num_envs=n, seed=0, max_steps=None)
     td = env.reset()
@@ -56,4 +62,10 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from .physics.motors import ConfigError
+
+    try:
+        main()
+    except ConfigError as e:  # bad input: one line, no traceback
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)

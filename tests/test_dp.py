@@ -127,10 +127,11 @@ def test_command_line_bad_input_is_one_line():
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "mmtorchrl.eval.dp", "--motor", "rotor", "--R", "-1"],
-                       capture_output=True, text=True)
-    assert r.returncode != 0 and "Traceback" not in r.stderr
-    assert r.stderr.strip().splitlines()[-1] == "error: motor.R: turning radius must be a finite number > 0, got -1.0"
+    for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
+                       (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0")):  # was ZeroDivisionError
+        r = subprocess.run([sys.executable, "-m", "mmtorchrl.eval.dp", "--motor", "rotor", *args],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and r.stderr.strip().splitlines() == [line], r.stderr
 
 
 def test_evaluate_passes_dp_settings_to_baseline_dp():

@@ -328,3 +328,14 @@ def test_brownian_switches_act_separately():
     assert (p[1, :, 2] == 0).all()
     dev = p[1, :, :2] - p[0, :, :2] - torch.tensor([tr.params.step_length, 0.0])
     assert (dev ** 2).sum(-1).mean().item() == pytest.approx(4 * tr.params.D_t * tr.params.t_c, rel=0.1)
+
+
+def test_an_action_of_another_motors_size_is_a_one_line_error():
+    """A rotor's policy output (w',) stepped in a full-control env was an IndexError inside the kernel."""
+    from mmtorchrl import ConfigError
+
+    env = MotorEnv("full_control", num_envs=3)
+    td = env.reset()
+    td["action"] = torch.zeros(3, 1)
+    with pytest.raises(ConfigError, match=r"action: motor 'full_control' takes actions of size 2 \(w', v'\), got shape \(3, 1\)"):
+        env.step(td)

@@ -34,3 +34,14 @@ def test_demo_writes_png(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     demo.main(["full_control", "free_space"])
     assert (tmp_path / "outputs/demo/full_control_free_space.png").stat().st_size > 5000
+
+
+@pytest.mark.parametrize("args, line", [(["hovercraft"], "error: motor: unknown motor 'hovercraft'; allowed:"),
+                                        (["rotor", "moon"], "error: world: unknown world 'moon'; allowed:")])
+def test_demo_bad_input_is_one_line(args, line):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "mmtorchrl.demo", *args], capture_output=True, text=True, timeout=120)
+    err = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr

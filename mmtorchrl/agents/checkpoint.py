@@ -65,8 +65,9 @@ def set_rng_state(state: dict, env=None):
 class Policy(TensorDictModule):
     """Deterministic trained actor: `td = policy(td)` writes td["action"] from a MotorEnv tensordict.
 
-    `meta` (motor, R, world, task, W, lam) says what it was trained for; `check_env(env)` and every
-    call verify that the env matches (motor type by action size, sensor size W)."""
+    `meta` (motor, R, world, task, W, lam) says what it was trained for; `check_env(env)` verifies
+    that an env matches (motor type, sensor size W); every call checks the sensor size and, when the
+    tensordict already holds an action, its size (MotorEnv.step refuses an action of another motor's size)."""
 
     def __init__(self, actor: Actor, net: NetConfig, meta: dict):
         super().__init__(actor, in_keys=net.in_keys, out_keys=["action"])

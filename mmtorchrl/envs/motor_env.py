@@ -20,6 +20,7 @@ from ..physics.motors import (
     ACTION_DIMS,
     ACTION_HIGH,
     ACTION_LOW,
+    ACTION_NAMES,
     ConfigError,
     MotorParams,
     action_to_controls,
@@ -249,6 +250,9 @@ class MotorEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         pose = tensordict.get("pose")
         action = tensordict.get("action")
+        if action.shape[-1:] != (self.action_dim,):  # e.g. a rotor's policy (w',) on a full-control env
+            raise ConfigError(f"action: motor {self.motor!r} takes actions of size {self.action_dim} "
+                              f"({', '.join(ACTION_NAMES[self.motor])}), got shape {tuple(action.shape)}")
         if action.device.type == "cpu" and not torch.isfinite(action).all():  # no device sync on GPU
             raise ConfigError("action: contains NaN or inf")
         new_pose = self.physics_step(pose, action)

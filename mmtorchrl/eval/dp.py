@@ -456,4 +456,5 @@ if __name__ == "__main__":
     try:
         main()
     except ConfigError as e:  # bad input: one line, no traceback
-        sys.exit(f"error: {e}")
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
