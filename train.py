@@ -10,9 +10,11 @@
 The run dir (TensorBoard in tb/, checkpoints/last.pt and best.pt) is outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>.
 """
 import os
+import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 
 from mmtorchrl.agents.trainer import train
 from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors
@@ -22,11 +24,11 @@ from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors
 @one_line_errors
 def main(cfg):
     summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir)
-    if summary.get("best_eval_success", 0) < 0:  # no evaluation ran (the trainer's "none yet")
-        summary["best_eval_success"] = None
     keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
     print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
     if summary.get("stop_signal"):  # stopped by Ctrl-C / SIGTERM with last.pt saved: exit as that signal would
+        if HydraConfig.get().mode == RunMode.MULTIRUN:
+            print("the sweep stops here: its later jobs did not run", file=sys.stderr)
         raise SystemExit(128 + int(summary["stop_signal"]))
     return summary.get("final_eval_success")
 

@@ -102,6 +102,8 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
             fail(f"{missing}: no such config key{keys}{hint}")
         except HydraException:
             return
+        if OmegaConf.select(cfg, "world") is not None and OmegaConf.is_missing(cfg.world, "name"):
+            fail("world.name: world=map needs the map file: world=map world.name=path/to/map.png (or .npy)")
         for ovr in overrides:  # `key={}` merges into the node instead of clearing it: a silent no-op
             if ovr.is_sweep_override() or ovr.is_delete() or not isinstance(ovr.value(), dict) or ovr.value():
                 continue
@@ -132,15 +134,23 @@ def check_run_dir(argv: list[str] | None = None) -> None:
     run's `.hydra/` (its config and the overrides that resume hints are built from)."""
     from pathlib import Path
 
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
     args = sys.argv[1:] if argv is None else argv
-    if any(a.startswith("resume=") for a in args):
+    try:  # Hydra's own reading of the overrides: +/++ prefixes, quotes, null
+        overrides = OverridesParser.create().parse_overrides([a for a in args if "=" in a and not a.startswith("-")])
+    except HydraException:
+        return  # check_overrides has said what is wrong with it
+    given = {o.key_or_group: o.value() for o in overrides if not o.is_delete() and not o.is_sweep_override()}
+    if given.get("resume") not in (None, ""):
         return
-    multirun = any(a in ("-m", "--multirun") for a in args)
-    key = "hydra.sweep.dir=" if multirun else "hydra.run.dir="
-    given = [a[len(key):] for a in args if a.startswith(key)]
-    if not given or "${" in given[-1]:
+    multirun = any(a in ("-m", "--multirun") for a in args) or str(given.get("hydra.mode", "")).upper() == "MULTIRUN"
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    where = given.get(key)
+    if not isinstance(where, str) or not where or "${" in where:
         return
-    where = Path(given[-1]).expanduser()
+    where = Path(where)
     if not multirun and (where / "checkpoints" / "last.pt").exists():
         print(f"error: hydra.run.dir: {str(where)!r} already holds a run's checkpoints; resume={where} continues "
               f"that run, or choose another hydra.run.dir", file=sys.stderr)

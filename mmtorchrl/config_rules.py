@@ -109,10 +109,26 @@ def check_value(key: str, value, rule):
         raise ConfigError(f"{key}: must be {words}, got {value!r}")
 
 
-def check_fields(obj, rules: dict, prefix: str):
-    """check_value for each field of a dataclass instance `obj` that `rules` names, as `prefix.field`."""
+def check_dataclass(obj, rules: dict, prefix: str):
+    """check_value for each field of a dataclass instance `obj` that `rules` names, as `prefix.field`;
+    an integer field given as a whole float (3e5 from the command line) becomes an int."""
     for name, rule in rules.items():
-        check_value(f"{prefix}.{name}", getattr(obj, name), rule)
+        value = getattr(obj, name)
+        check_value(f"{prefix}.{name}", value, rule)
+        if isinstance(rule, str) and rule.startswith("int") and isinstance(value, float):
+            object.__setattr__(obj, name, int(value))
+
+
+def check_given(cls, given: dict, field: str) -> dict:
+    """`given` (fields of the dataclass `cls`, from the config node `field`) if every key is a field and
+    every value within `cls.RULES`; else a one-line ConfigError naming the field and what is allowed.
+    Checked before any work: the objects are built later, where they are used."""
+    unknown = set(given) - set(cls.__dataclass_fields__)
+    if unknown:
+        raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
+    for k, v in given.items():
+        check_value(f"{field}.{k}", v, cls.RULES[k])
+    return given
 
 
 def check_config(cfg, rules: dict):

@@ -22,11 +22,12 @@ def world_tag(name) -> str:
     """A world's name as a run folder shows it: the name itself (free_space, square_channel, ...), or
     for a map file `map_<its stem>` (`world.name=maps/maze.png` -> map_maze), never a path. The Hydra
     resolver `${world_tag:${world.name}}` of conf/config.yaml's run dirs."""
-    import os
+    import re
 
     name = str(name)
-    if "/" in name or os.sep in name or name.lower().endswith((".png", ".npy")):
-        return "map_" + os.path.splitext(os.path.basename(name.rstrip("/" + os.sep)))[0]
+    if re.search(r"[\\/]", name) or name.lower().endswith((".png", ".npy")):
+        stem = re.split(r"[\\/]", name.rstrip("/\\"))[-1]  # either separator, whatever this OS uses
+        return "map_" + (stem.rsplit(".", 1)[0] if "." in stem else stem)
     return name
 
 

@@ -228,6 +228,7 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
     ("train.py", "-m motor.R=1,3 motor.RRR=1", "error: motor.RRR: no such config key; keys of motor: name, R,"),
     ("train.py", "agent.mlp_hidden=[1,", "error: agent.mlp_hidden=[1,: malformed override"),
     ("train.py", "device=cuda", "error: device: no such config key (did you mean env.device?)"),
+    ("train.py", "world=map", "error: world.name: world=map needs the map file: world=map world.name=path/to/map.png"),
     ("train.py", "world=maps/maze.png", "error: world: unknown option 'maps/maze.png'; allowed: cross_channel, free_space, "
                                         "map, square_channel (a map file: world=map world.name=maps/maze.png)"),
     ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
@@ -258,3 +259,36 @@ def test_override_check_lets_good_overrides_through():
                  ["hydra.run.dir=/tmp/somewhere"], ["motor=glob(*)"], ["experiment=square_rotor_R5", "motor.R=3"],
                  ["collector.demo_baseline_params={}"], []):  # {} on an empty dict: nothing to keep
         check_overrides(CONF, "config", argv)  # raises SystemExit on a refused command line
+
+
+def test_run_dir_check_reads_overrides_as_hydra_does(tmp_path):
+    """check_run_dir (before Hydra writes .hydra/): +/++ prefixes, quotes, resume=null (a fresh run),
+    hydra.mode=MULTIRUN; a dir without checkpoints or an interpolated one passes."""
+    from mmtorchrl.cli import check_run_dir
+
+    run, sweep = tmp_path / "run", tmp_path / "sweep"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "last.pt").write_bytes(b"x")
+    (sweep / "0_job" / "checkpoints").mkdir(parents=True)
+    (sweep / "0_job" / "checkpoints" / "last.pt").write_bytes(b"x")
+    refused = ([f"hydra.run.dir={run}"], [f"++hydra.run.dir='{run}'"], ["resume=null", f"hydra.run.dir={run}"],
+               ["-m", f"hydra.sweep.dir={sweep}", "motor.R=1,3"], ["hydra.mode=MULTIRUN", f"+hydra.sweep.dir={sweep}"])
+    passed = ([f"resume={run}", f"hydra.run.dir={run}"], [f"++resume={run}", f"hydra.run.dir={run}"],
+              [f"hydra.run.dir={tmp_path / 'new'}"], [f"hydra.run.dir={sweep}"], ["hydra.run.dir=${oc.env:HOME}/x"],
+              ["-m", f"hydra.sweep.dir={run}"], [])
+    for argv in refused:
+        with pytest.raises(SystemExit) as e:
+            check_run_dir(argv)
+        assert e.value.code == 2, argv
+    for argv in passed:
+        check_run_dir(argv)
+
+
+def test_integer_settings_given_as_whole_floats_become_ints():
+    """3e5-style values pass the integer rules, so the settings store them as ints (range() and
+    torch.linspace refuse floats)."""
+    from mmtorchrl.eval.baselines import BaselineParams
+    from mmtorchrl.eval.dp import DPSettings
+
+    b, d = BaselineParams(lookahead=5.0), DPSettings(w_levels=9.0, samples=4.8e1)
+    assert type(b.lookahead) is int and type(d.w_levels) is int and d.samples == 48 and type(d.samples) is int

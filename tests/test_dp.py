@@ -204,7 +204,7 @@ def test_far_transport_hands_off_grid_targets_to_the_transport_controller():
     with pytest.raises(ConfigError, match="dp.far: unknown 'wall'; allowed: steer, transport"):
         DPPolicy(env, BaselinePolicy(env, "steer"), dataclasses.replace(SMALL, far="wall"))
     timed = MotorEnv(motor="translator", task="timed_arrival", num_envs=1)
-    with pytest.raises(ConfigError, match="dp far: 'transport' ignores the time"):
+    with pytest.raises(ConfigError, match="dp.far: 'transport' ignores the time"):
         DPPolicy(timed, BaselinePolicy(timed, "steer"), dataclasses.replace(SMALL, far="transport"))
 
 

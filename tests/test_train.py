@@ -198,6 +198,7 @@ def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
     from mmtorchrl.factories import world_tag
 
     assert world_tag("square_channel") == "square_channel" and world_tag("maps/maze.png") == "map_maze"
+    assert world_tag("C:\\maps\\maze.v2.npy") == "map_maze.v2" and world_tag("/data/maps/room/") == "map_room"
     grid = np.zeros((40, 40), dtype=np.uint8)
     grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 1
     np.save(tmp_path / "maze.npy", grid)
@@ -738,6 +739,24 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
             Trainer(_cfg(*overrides, f"resume={ck}", "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
         assert msg in str(info.value) and "\n" not in str(info.value), str(info.value)
     assert load_checkpoint(ck)["frames"] == 256  # nothing written over
+
+
+def test_a_stop_asked_for_during_the_last_batch_leaves_a_finished_run(tmp_path):
+    """Ctrl-C arriving while the last batch is collected or trained on: the run finishes as usual and
+    reports no stop signal (train.py exits 0, a scheduler does not requeue it)."""
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(_cfg("train.eval.num_episodes=0", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    update = tr.update
+
+    def update_then_stop():
+        if tr.frames >= 256:  # the updates after the last batch (64 frames a batch, 256 in all)
+            tr.request_stop(signal.SIGINT)
+        return update()
+
+    tr.update = update_then_stop
+    s = tr.run()
+    assert s["frames"] == 256 and not s["interrupted"] and s["stop_signal"] is None and s["best_eval_success"] is None
 
 
 def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):

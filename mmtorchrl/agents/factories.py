@@ -11,6 +11,7 @@ from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
+from ..config_rules import check_given
 from ..physics.motors import ConfigError
 from .hindsight import RELABEL_KEYS, HindsightRelabeller
 from .networks import Actor, Critic, NetConfig
@@ -100,14 +101,15 @@ def make_demonstrator(cfg, env) -> DemoActor:
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
-    params = dict(cfg.collector.get("demo_baseline_params") or {})  # BaselineParams fields
-    BaselineParams.check_given(params, "collector.demo_baseline_params")
+    params = {k: v for k, v in (cfg.collector.get("demo_baseline_params") or {}).items()
+              if v is not None}  # BaselineParams fields (null: the default)
+    check_given(BaselineParams, params, "collector.demo_baseline_params")
     dp = {k: v for k, v in (cfg.collector.get("demo_dp") or {}).items() if v is not None}  # DPSettings fields
     settings = None
     if dp:
         from ..eval.dp import DPSettings
 
-        DPSettings.check_fields(dp, "collector.demo_dp")
+        check_given(DPSettings, dp, "collector.demo_dp")
         if kind != "dp" or env.prepared_map is not None:
             raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
                               f"world=free_space; got demo_baseline={kind!r} in world={env.world!r}; "

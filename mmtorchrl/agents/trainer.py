@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
+import shlex
 import random
 import signal
 import sys
@@ -106,8 +107,8 @@ def resume_command(run_dir, path) -> str | None:
         overrides = OmegaConf.load(Path(run_dir) / ".hydra" / "overrides.yaml")
     except (OSError, ValueError):
         return None
-    keep = [str(o) for o in overrides if not str(o).startswith(("resume=", "hydra.", "hydra/"))]
-    return f"python train.py {' '.join(keep + [f'resume={path}'])}"
+    keep = [str(o) for o in overrides if not str(o).lstrip("+~").startswith(("resume=", "hydra.", "hydra/"))]
+    return "python train.py " + " ".join(shlex.quote(o) for o in keep + [f"resume={path}"])
 
 
 class Trainer:
@@ -122,6 +123,7 @@ class Trainer:
         seed = int(cfg.env.seed)
         seed_everything(seed)
         self.run_dir = Path(run_dir or ".").resolve()
+        self.launch_dir = self.run_dir  # where this launch started (Hydra's run folder); run_dir moves on resume
         self.env = make_env(cfg)
         self.device = self.env.device
         self.train_env = make_train_env(self.env)
@@ -474,11 +476,14 @@ class Trainer:
                         post["eval"] = f"{rec['eval/success_rate']:.2f}"
                     bar.set_postfix(post, refresh=False)
                 t_collect0 = time.perf_counter()
-                if self.frames >= total:
+                if self.frames >= total:  # finished (a stop asked for during the last batch changes nothing)
+                    self.interrupted, self.stop_signal = False, None
                     break
                 if self.interrupted:  # Ctrl-C / SIGTERM: stop at a batch boundary with everything saved
                     self.save("last.pt", with_replay=bool(t.checkpoint.save_replay))
-                    how = resume_command(self.run_dir, self.run_dir) or f"resume={self.run_dir} (and this run's overrides)"
+                    # this launch's overrides (a resume may have raised collector.total_frames), the run's dir
+                    how = (resume_command(self.launch_dir, self.run_dir)
+                           or f"resume={self.run_dir} (and this run's overrides)")
                     print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with {how}",
                           file=sys.stderr)
                     break
@@ -491,7 +496,8 @@ class Trainer:
         if writer is not None:
             hp = {k: v for k, v in _flat(OmegaConf.to_container(cfg, resolve=True)).items()
                   if isinstance(v, (int, float, str, bool))}
-            writer.add_hparams(hp, {"hparam/best_eval_success": s["best_eval_success"],
+            best = s["best_eval_success"]
+            writer.add_hparams(hp, {"hparam/best_eval_success": float("nan") if best is None else best,
                                     "hparam/final_eval_success": s.get("final_eval_success", float("nan"))},
                                run_name="hparams")
             writer.close()
@@ -539,7 +545,8 @@ class Trainer:
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
         s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
-             "replay_size": len(self.replay), "best_eval_success": self.best_success, "best_actor": self.best_actor,
+             "replay_size": len(self.replay), "best_actor": self.best_actor,
+             "best_eval_success": self.best_success if self.best_success >= 0 else None,  # None: no evaluation ran
              "run_dir": str(self.run_dir),
              "interrupted": self.interrupted, "stop_signal": self.stop_signal}
         if evals:

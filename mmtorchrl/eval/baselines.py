@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 import torch
 
-from ..config_rules import check_fields, check_value
+from ..config_rules import check_dataclass
 from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
@@ -61,18 +61,7 @@ class BaselineParams:
              "translator_rule": TRANSLATOR_RULES, "pose_grid": ">=0"}  # pose_grid 0: exact; else a spacing in a
 
     def __post_init__(self):
-        check_fields(self, self.RULES, "baseline")
-
-    @classmethod
-    def check_given(cls, given: dict, field: str = "baseline") -> dict:
-        """`given` (BaselineParams fields from the config node `field`) if every key is a field and
-        every value in its range; else a one-line ConfigError naming the field and what is allowed."""
-        unknown = set(given) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
-        for k, v in given.items():
-            check_value(f"{field}.{k}", v, cls.RULES[k])
-        return given
+        check_dataclass(self, self.RULES, "baseline")
 
 
 def heading_error(local: torch.Tensor) -> torch.Tensor:

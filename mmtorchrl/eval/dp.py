@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import torch
 
-from ..config_rules import check_fields, check_value
+from ..config_rules import check_dataclass
 from ..physics.integrators import free_space_step
 from ..physics.motors import ConfigError, action_to_controls
 
@@ -58,7 +58,7 @@ class DPSettings:
              "far": ("steer", "transport")}
 
     def __post_init__(self):
-        check_fields(self, self.RULES, "dp")
+        check_dataclass(self, self.RULES, "dp")
         if self.spacing > self.half_width:
             raise ConfigError(f"dp.spacing: must be at most dp.half_width ({self.half_width}) for a grid of more "
                               f"than one node, got {self.spacing}")
@@ -79,17 +79,6 @@ class DPSettings:
         ell = math.sqrt(2.0 * params.D_t * params.t_c) if params.translational_noise else 0.0
         return cls(**{"half_width": max(6.0, 12.0 * ell), "spacing": max(0.125, ell / 4.0), "horizon": 3.0,
                       "objective": "stay", **kw})
-
-    @classmethod
-    def check_fields(cls, given: dict, field: str) -> dict:
-        """`given` (DPSettings fields from the config node `field`) if every key is a field and every
-        value in its range (RULES); else a one-line ConfigError naming the field and what is allowed."""
-        unknown = set(given) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(f"{field}: unknown {sorted(unknown)}; allowed: {', '.join(cls.__dataclass_fields__)}")
-        for k, v in given.items():  # each value's range now, before any work (the table is built later)
-            check_value(f"{field}.{k}", v, cls.RULES[k])
-        return given
 
     @classmethod
     def resolve(cls, task: str, params, **given) -> "DPSettings":
@@ -231,7 +220,7 @@ class DPPolicy(torch.nn.Module):
             raise ConfigError("baseline:dp needs world=free_space (its state is the motor-frame target only)")
         settings = settings or DPSettings.for_task(env.task.name)
         if settings.far == "transport" and DPTable.is_timed(env.task, settings):  # before the solve
-            raise ConfigError("dp far: 'transport' ignores the time, so it cannot finish a timed arrival; "
+            raise ConfigError("dp.far: 'transport' ignores the time, so it cannot finish a timed arrival; "
                               "allowed with task=timed_arrival: steer (or objective arrive / stay)")
         self.table = DPTable(env.params, env.motor, env.task, settings, progress)
         if settings.far == "transport":

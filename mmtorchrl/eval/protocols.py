@@ -20,6 +20,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs import MotorEnv
+from ..config_rules import check_given
 from ..physics.motors import ACTION_NAMES, ConfigError, mirror_action
 from . import figures
 from .baselines import make_baseline, parse_baseline
@@ -109,14 +110,11 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
 def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) -> list:
     if isinstance(specs, str):
         specs = [specs]
-    if dp_params:
-        from .dp import DPSettings
+    from .baselines import BaselineParams
+    from .dp import DPSettings
 
-        DPSettings.check_fields(dp_params, "dp")
-    if baseline_params:
-        from .baselines import BaselineParams
-
-        BaselineParams.check_given(baseline_params, "baseline")
+    check_given(DPSettings, dp_params or {}, "dp")
+    check_given(BaselineParams, baseline_params or {}, "baseline")
     twice = sorted({str(s) for s in specs if list(map(str, specs)).count(str(s)) > 1})
     if twice:
         raise ConfigError(f"policies: {twice[0]!r} is listed more than once; give each policy once")
