@@ -154,3 +154,34 @@ def test_sb3_her_replay_buffer_unchanged():
                                      batch.observations["desired_goal"])
     assert torch.isfinite(target).all() and (target.norm(dim=-1) <= 1 + 1e-5).all()
     assert batch.rewards.mean() > 0.05
+
+
+def test_bad_keywords_options_and_actions_are_one_line_errors():
+    """The id fixes motor, world and task (gymnasium would let a keyword replace them silently);
+    num_envs on a single env, unknown keywords or reset options, actions and poses of the wrong size,
+    goals that do not broadcast: one ConfigError line each (were TypeErrors or torch reshape errors)."""
+    import gymnasium
+
+    import mmtorchrl.envs.gym  # noqa: F401  (registers the ids)
+    from mmtorchrl import ConfigError
+
+    rid = "mmtorchrl/Rotor-SquareChannel-v0"
+    cases = [(lambda: gymnasium.make(rid, motor="translator"), "motor: the id 'mmtorchrl/Rotor-SquareChannel-v0' is motor='rotor'"),
+             (lambda: gymnasium.make(rid, task="localization"), "task: the id"),
+             (lambda: gymnasium.make_vec(rid, num_envs=2, vectorization_mode="vector_entry_point", world="free_space"),
+              "world: the id"),
+             (lambda: gymnasium.make(rid, num_envs=4), "env keywords: unknown ['num_envs'] (a single env has one motor"),
+             (lambda: gymnasium.make(rid, foo=3), "env keywords: unknown ['foo']; allowed: obs_mode")]
+    env = gymnasium.make("mmtorchrl/Rotor-FreeSpace-v0")
+    env.reset(seed=0)
+    cases += [(lambda: env.step(np.zeros(2, np.float32)), "action: motor 'rotor' takes 1 value(s) per motor (w')"),
+              (lambda: env.reset(options={"pose": [1.0, 2.0]}), "reset options: pose must hold 3 values per motor"),
+              (lambda: env.reset(options={"foo": 1}), "reset options: unknown ['foo']; allowed: pose, desired_goal"),
+              (lambda: env.unwrapped.compute_reward(np.zeros((3, 2)), np.zeros((4, 2)), {}),
+               "compute_reward: achieved_goal (3, 2) and desired_goal (4, 2) do not broadcast")]
+    for make, msg in cases:
+        with pytest.raises(ConfigError) as e:
+            make()
+        assert str(e.value).startswith(msg) and "\n" not in str(e.value), str(e.value)
+    same = gymnasium.make(rid, R=5.0, world="square_channel")  # the id's own values and R pass
+    assert same.unwrapped.motor_env.meta["R"] == 5.0

@@ -35,6 +35,8 @@ each also has a vector entry point for `gymnasium.make_vec(id, num_envs=N)`.
 """
 from __future__ import annotations
 
+import inspect
+
 import gymnasium
 import numpy as np
 import torch
@@ -43,7 +45,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from tensordict import TensorDict
 
-from ..physics.motors import ACTION_HIGH, ACTION_LOW, ConfigError
+from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, ConfigError
 from ..physics.sensor import local_target
 from .motor_env import MotorEnv
 
@@ -91,6 +93,13 @@ class _MotorCore:
             raise ConfigError(f"obs_mode: unknown observation mode {obs_mode!r}; allowed: {', '.join(OBS_MODES)}")
         if env is not None and (env_kwargs or env.num_envs != num_envs):
             raise ConfigError(f"env: a given MotorEnv must have num_envs={num_envs} and no further env keywords")
+        allowed = [k for k in inspect.signature(MotorEnv.__init__).parameters if k not in ("self", "num_envs")]
+        unknown = sorted(set(env_kwargs) - set(allowed))
+        if unknown:
+            hint = (" (a single env has one motor; N motors: gymnasium.make_vec(id, num_envs=N, "
+                    "vectorization_mode='vector_entry_point'))") if unknown == ["num_envs"] else ""
+            raise ConfigError(f"env keywords: unknown {unknown}{hint}; allowed: obs_mode, include_sensor, "
+                              f"{', '.join(allowed)}")
         self.env = MotorEnv(num_envs=num_envs, **env_kwargs) if env is None else env
         self.n = num_envs
         self.obs_mode = obs_mode
@@ -125,12 +134,22 @@ class _MotorCore:
         if seed is not None:
             env.set_seed(int(seed))
         options = options or {}
+        unknown = sorted(set(options) - {"pose", "desired_goal"})
+        if unknown:
+            raise ConfigError(f"reset options: unknown {unknown}; allowed: pose, desired_goal")
         given = {k: options[k] for k in ("pose", "desired_goal") if options.get(k) is not None}
         if given:
             if mask is not None:
                 raise ConfigError("reset options: pose/desired_goal set every motor; no partial reset with them")
-            state = TensorDict({k: torch.as_tensor(np.asarray(v, np.float32), device=env.device).reshape(self.n, -1)
-                                for k, v in given.items()}, batch_size=[self.n], device=env.device)
+            state = {}
+            for k, v in given.items():
+                width = 3 if k == "pose" else 2
+                t = torch.as_tensor(np.asarray(v, np.float32), device=env.device)
+                if t.numel() != self.n * width:
+                    raise ConfigError(f"reset options: {k} must hold {width} values per motor (x, y{', theta' if width == 3 else ''}) "
+                                      f"for {self.n} motor(s), got shape {tuple(t.shape)}")
+                state[k] = t.reshape(self.n, width)
+            state = TensorDict(state, batch_size=[self.n], device=env.device)
             td = env.reset(state, set_state=True)
         elif mask is None:
             td = env.reset()
@@ -150,7 +169,11 @@ class _MotorCore:
     def step(self, action):
         """Advance every motor one control step; returns (reward, terminated, truncated), each (n, 1)."""
         env = self.env
-        a = torch.as_tensor(np.asarray(action, np.float32), device=env.device).reshape(self.n, env.action_dim)
+        a = torch.as_tensor(np.asarray(action, np.float32), device=env.device)
+        if a.numel() != self.n * env.action_dim:
+            raise ConfigError(f"action: motor {env.motor!r} takes {env.action_dim} value(s) per motor "
+                              f"({', '.join(ACTION_NAMES[env.motor])}) for {self.n} motor(s), got shape {tuple(a.shape)}")
+        a = a.reshape(self.n, env.action_dim)
         if not torch.isfinite(a).all():
             raise ConfigError("action: contains NaN or inf")
         self.pose = env.physics_step(self.pose, a)
@@ -178,7 +201,14 @@ class _MotorCore:
         env = self.env
         ag = torch.as_tensor(np.asarray(achieved_goal, np.float32), device=env.device)
         dg = torch.as_tensor(np.asarray(desired_goal, np.float32), device=env.device)
-        batch = torch.broadcast_shapes(ag.shape[:-1], dg.shape[:-1])
+        if ag.shape[-1:] != (2,) or dg.shape[-1:] != (2,):
+            raise ConfigError(f"compute_reward: goals are (..., 2) positions, got achieved_goal {tuple(ag.shape)} "
+                              f"and desired_goal {tuple(dg.shape)}")
+        try:
+            batch = torch.broadcast_shapes(ag.shape[:-1], dg.shape[:-1])
+        except RuntimeError:
+            raise ConfigError(f"compute_reward: achieved_goal {tuple(ag.shape)} and desired_goal {tuple(dg.shape)} "
+                              f"do not broadcast") from None
         if self.timed:
             time = torch.as_tensor(_info_times(info, batch), dtype=torch.float32, device=env.device)
             time = time.reshape(batch + (1,))
@@ -352,8 +382,25 @@ _WORLDS = {"FreeSpace": "free_space", "SquareChannel": "square_channel", "CrossC
 _TASKS = {"": "navigation", "-Localization": "localization", "-TimedArrival": "timed_arrival"}
 
 
-def _vector_entry_point(num_envs: int = 64, **kwargs):
-    return MotorVectorEnv(num_envs=num_envs, **kwargs)
+def _pinned(env_id: str, kwargs: dict) -> dict:
+    """The id's motor, world and task stay as its name says: another value passed as a keyword is a
+    one-line error (gymnasium would let it replace the registered one silently)."""
+    m_name, rest = env_id.split("/", 1)[1].rsplit("-v", 1)[0].split("-", 1)
+    w_name, _, t_name = rest.partition("-")
+    fixed = dict(motor=_MOTORS[m_name], world=_WORLDS[w_name], task=_TASKS["-" + t_name if t_name else ""])
+    for key, value in fixed.items():
+        if kwargs.get(key, value) != value:
+            raise ConfigError(f"{key}: the id {env_id!r} is {key}={value!r}, got {key}={kwargs[key]!r}; use the id "
+                              f"of that {key} (mmtorchrl.envs.gym.ENV_IDS lists them)")
+    return {**kwargs, **fixed}
+
+
+def _single_entry_point(_id: str, **kwargs):
+    return MotorGymEnv(**_pinned(_id, kwargs))
+
+
+def _vector_entry_point(num_envs: int = 64, _id: str | None = None, **kwargs):
+    return MotorVectorEnv(num_envs=num_envs, **(_pinned(_id, kwargs) if _id else kwargs))
 
 
 def register_envs() -> list[str]:
@@ -368,9 +415,9 @@ def register_envs() -> list[str]:
                     continue
                 gymnasium.register(
                     id=env_id,
-                    entry_point="mmtorchrl.envs.gym:MotorGymEnv",
+                    entry_point="mmtorchrl.envs.gym:_single_entry_point",
                     vector_entry_point="mmtorchrl.envs.gym:_vector_entry_point",
-                    kwargs=dict(motor=motor, R=_DEFAULT_R[motor], world=world, task=task),
+                    kwargs=dict(motor=motor, R=_DEFAULT_R[motor], world=world, task=task, _id=env_id),
                     disable_env_checker=False,
                 )
     return ids
