@@ -11,6 +11,7 @@ import sys
 import torch
 
 from .envs import MotorEnv
+from .factories import world_tag
 from .eval.render import render_trajectories
 
 
@@ -38,11 +39,13 @@ def main(argv=None):
     a = p.parse_args(sys.argv[1:] if argv is None else argv)
     motor, world = a.motor, a.world
     n = 4
-    env = MotorEnv(motor=motor, world=world, num_envs=n, seed=0, max_steps=None)
+    env = MotorEnv(motor=motor, world=world, num_envs=n, seed=0, max_steps=None, max_target_distance=1e4)
     td = env.reset()
     if world in ("square_channel", "cross_channel"):
         start = torch.tensor([[14.0, 5.0, 0.0]]).expand(n, 3)
         goal = torch.tensor([[14.0, 105.0 if world == "square_channel" else 115.0]]).expand(n, 2)
+    elif env.obstacle_map is not None:  # a map file: one start and target drawn in its free space
+        start, goal = td["pose"][:1].expand(n, 3), td["desired_goal"][:1].expand(n, 2)
     else:
         start = torch.zeros(n, 3)
         goal = torch.tensor([[20.0, 20.0]]).expand(n, 2)
@@ -55,8 +58,9 @@ def main(argv=None):
         td = env.step(td)["next"]
         poses.append(td["pose"].clone())
     traj = torch.stack(poses, 1)
-    out = render_trajectories(f"outputs/demo/{motor}_{world}.png", traj, env.obstacle_map, targets=goal[:1],
-                              title=f"{motor} in {world}: steer-to-target demo, 40 tau")
+    tag = world_tag(world)  # a map file: map_<its stem>
+    out = render_trajectories(f"outputs/demo/{motor}_{tag}.png", traj, env.obstacle_map, targets=goal[:1],
+                              title=f"{motor} in {tag}: steer-to-target demo, 40 tau")
     dist = (traj[:, :, :2] - goal[:, None]).norm(dim=-1).min(dim=1).values
     print(f"wrote {out}; closest approach to the target per motor: {[round(float(d), 2) for d in dist]} a")
 

@@ -1,4 +1,5 @@
 """The renderer writes a real PNG of a world with trajectories; the demo runs."""
+import numpy as np
 import pytest
 import torch
 from PIL import Image
@@ -34,6 +35,12 @@ def test_demo_writes_png(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     demo.main(["full_control", "free_space"])
     assert (tmp_path / "outputs/demo/full_control_free_space.png").stat().st_size > 5000
+    grid = np.zeros((64, 64), dtype=np.uint8)  # a walled room with a wall inside: the start is drawn in its free space
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 1
+    grid[30, 10:50] = 1
+    np.save(tmp_path / "room.npy", grid)
+    demo.main(["rotor", str(tmp_path / "room.npy")])  # was refused: a fixed start at (0, 0) lies in the wall
+    assert (tmp_path / "outputs/demo/rotor_map_room.png").stat().st_size > 5000
 
 
 @pytest.mark.parametrize("args, line", [(["hovercraft"], "error: motor: unknown motor 'hovercraft'; allowed:"),
