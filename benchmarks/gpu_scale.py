@@ -31,7 +31,10 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from mmtorchrl.cli import checked, one_line_main  # noqa: E402
 from mmtorchrl.envs import MotorEnv  # noqa: E402
+from mmtorchrl.physics.motors import ConfigError  # noqa: E402
+from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 WORLDS = ("free_space", "square_channel")
@@ -208,22 +211,25 @@ def device_name(device) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    ap.add_argument("--sizes", type=int, nargs="+", default=None,
+    ap.add_argument("--sizes", type=checked("int>=1"), nargs="+", default=None,
                     help="motor counts N (default cuda: 1e3 1e4 1e5 1e6; cpu: 1e3 1e4)")
-    ap.add_argument("--seconds", type=float, default=2.0, help="time slice per measurement")
-    ap.add_argument("--updates-batch", type=int, nargs="+", default=None,
+    ap.add_argument("--seconds", type=checked(">0"), default=2.0, help="time slice per measurement")
+    ap.add_argument("--updates-batch", type=checked("int>=1"), nargs="+", default=None,
                     help="batch sizes for Trainer.update (default cuda: 64 1024 4096; cpu: 64)")
-    ap.add_argument("--train-envs", type=int, default=None, help="num_envs of the trainer runs (cuda 4096, cpu 64)")
+    ap.add_argument("--train-envs", type=checked("int>=1"), default=None, help="num_envs of the trainer runs (cuda 4096, cpu 64)")
     ap.add_argument("--sections", nargs="+", default=["sim", "train", "syncs"], choices=["sim", "train", "syncs"])
-    ap.add_argument("--threads", type=int, default=None, help="torch threads (cpu)")
+    ap.add_argument("--threads", type=checked("int>=1"), default=None, help="torch and numba threads (cpu)")
     args = ap.parse_args(argv)
     if args.threads:
-        torch.set_num_threads(args.threads)
-    cuda = torch.device(args.device).type == "cuda"
+        set_num_threads(args.threads)  # torch's and numba's (the channel kernels), as the trainer does
+    try:
+        cuda = torch.device(args.device).type == "cuda"
+    except RuntimeError:
+        raise ConfigError(f"--device: unknown device {args.device!r}; allowed: cpu, cuda, cuda:N") from None
     if cuda and not torch.cuda.is_available():
-        raise SystemExit("--device cuda: no CUDA device visible")
+        raise ConfigError("--device cuda: no CUDA device visible")
     sizes = args.sizes or ([10**3, 10**4, 10**5, 10**6] if cuda else [10**3, 10**4])
     batches = args.updates_batch or ([64, 1024, 4096] if cuda else [64])
     train_envs = args.train_envs or (4096 if cuda else 64)
@@ -236,9 +242,11 @@ def main(argv=None):
         res["train"] = train_section(args.device, batches, train_envs, args.seconds)
     if "syncs" in args.sections and cuda:
         res["syncs"] = sync_section(args.device, 4096)
+    elif "syncs" in args.sections and args.sections != ["sim", "train", "syncs"]:
+        print("\n== syncs: skipped (host round-trips exist only on a CUDA device) ==")
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
     return res
 
 
 if __name__ == "__main__":
-    main()
+    one_line_main(main)

@@ -22,9 +22,10 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from mmtorchrl.cli import checked, one_line_main  # noqa: E402
 from mmtorchrl.envs import MotorEnv  # noqa: E402
 from mmtorchrl.physics import action_to_controls, draw_noise, reference_step, sensor_crop  # noqa: E402
-from mmtorchrl.physics.obstacles import obstacle_substeps_torch  # noqa: E402
+from mmtorchrl.physics.obstacles import obstacle_substeps_torch, set_num_threads  # noqa: E402
 
 
 def timed(fn, seconds: float, min_reps: int = 2) -> float:
@@ -124,12 +125,14 @@ def breakdown(world: str, n: int, seconds: float, device: str):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sizes", type=int, nargs="+", default=None, help="default 1 64 1024 16384 (--breakdown: 1024)")
-    ap.add_argument("--worlds", nargs="+", default=["free_space", "square_channel"])
-    ap.add_argument("--seconds", type=float, default=1.0, help="timing budget per measurement")
+    ap.add_argument("--sizes", type=checked("int>=1"), nargs="+", default=None, help="default 1 64 1024 16384 (--breakdown: 1024)")
+    ap.add_argument("--worlds", nargs="+", default=["free_space", "square_channel"],
+                    help="worlds to time (free_space, square_channel, cross_channel or a map file)")
+    ap.add_argument("--seconds", type=checked(">0"), default=1.0, help="timing budget per measurement")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--breakdown", action="store_true", help="time the parts of one step instead (default N 1024)")
     args = ap.parse_args(argv)
+    set_num_threads(torch.get_num_threads())  # numba's channel kernels on as many threads as torch, as printed
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {args.device}")
     if args.breakdown:
         return [breakdown(w, n, args.seconds, args.device) for w in args.worlds for n in (args.sizes or [1024])]
@@ -146,4 +149,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    one_line_main(main)

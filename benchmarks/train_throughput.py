@@ -28,6 +28,7 @@ from mmtorchrl.agents.factories import (
 )
 from mmtorchrl.agents.networks import NetConfig
 from mmtorchrl.envs import MotorEnv
+from mmtorchrl.cli import checked, one_line_main
 from mmtorchrl.physics.obstacles import set_num_threads
 
 CFG = OmegaConf.create({
@@ -103,13 +104,13 @@ def collect_frames_per_s(encoder, channels_last, seconds, num_envs=64):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--seconds", type=float, default=3.0)
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--threads", type=checked("int>=1"), default=2, help="torch and numba threads")
+    ap.add_argument("--seconds", type=checked(">0"), default=3.0, help="time slice per measurement")
     a = ap.parse_args()
     set_num_threads(a.threads)  # torch's and numba's (the channel env's kernels)
     bf16_ok = torch.backends.mkldnn.is_available()
-    print(f"torch {torch.__version__}, {a.threads} threads, {a.seconds:.0f} s per measurement")
+    print(f"torch {torch.__version__}, {a.threads} threads, {a.seconds:g} s per measurement")
     print("\nupdates/s (DDPG step incl. PER sample + priority update + soft update)")
     print(f"{'encoder':10s} {'batch':>5s} {'eager fp32':>11s} {'chan_last':>10s} {'ratio':>6s} {'+bf16':>8s} {'ratio':>6s}"
           f" {'vs cnn eager':>12s}")
@@ -141,4 +142,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    one_line_main(main)

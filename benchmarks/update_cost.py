@@ -33,6 +33,7 @@ from torchrl.objectives import SoftUpdate  # noqa: E402
 
 from mmtorchrl.agents.networks import Actor  # noqa: E402
 from mmtorchrl.agents.trainer import Trainer  # noqa: E402
+from mmtorchrl.cli import checked, one_line_main  # noqa: E402
 
 
 def ms_per_update(trainer, updates: int, repeats: int) -> float:
@@ -88,12 +89,12 @@ VARIANTS = [
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--task", choices=sorted(vs_sb3.TASKS), default="free")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--fill-frames", type=int, default=12800, help="frames trained first to fill the buffer")
-    ap.add_argument("--updates", type=int, default=100)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--threads", type=checked("int>=1"), default=1)
+    ap.add_argument("--fill-frames", type=checked("int>=1"), default=12800, help="frames trained first to fill the buffer")
+    ap.add_argument("--updates", type=checked("int>=1"), default=100, help="updates per timed block")
+    ap.add_argument("--repeats", type=checked("int>=1"), default=3, help="timed blocks per variant (the best is kept)")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides (after --)")
     a = ap.parse_args(argv)
     args = argparse.Namespace(task=a.task, max_frames=a.fill_frames, eval_every=a.fill_frames, eval_episodes=0,
@@ -118,4 +119,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    one_line_main(main)

@@ -50,7 +50,8 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW  # noqa: E402
+from mmtorchrl.cli import checked, one_line_main  # noqa: E402
+from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW, ConfigError  # noqa: E402
 from mmtorchrl.agents.runlog import first_reaching, reaches  # noqa: E402
 from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
@@ -543,12 +544,12 @@ def seeds_report(per_seed: dict, log=print):
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--max-frames", type=int, default=300_000, help="frame budget per learner")
-    ap.add_argument("--max-minutes", type=float, default=20.0, help="wall-clock budget per learner (own clock)")
-    ap.add_argument("--eval-every", type=int, default=12_800, help="frames between evaluations (turn length)")
-    ap.add_argument("--eval-episodes", type=int, default=0, help="size of the fixed evaluation set (0 = config)")
-    ap.add_argument("--threads", type=int, default=2, help="torch threads (both learners)")
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--max-frames", type=checked("int>=1"), default=300_000, help="frame budget per learner")
+    ap.add_argument("--max-minutes", type=checked(">0"), default=20.0, help="wall-clock budget per learner (own clock)")
+    ap.add_argument("--eval-every", type=checked("int>=1"), default=12_800, help="frames between evaluations (turn length)")
+    ap.add_argument("--eval-episodes", type=checked("int>=0"), default=0, help="size of the fixed evaluation set (0 = config)")
+    ap.add_argument("--threads", type=checked("int>=1"), default=2, help="torch threads (both learners)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--seeds", type=int, nargs="+", default=None,
                     help="run once per seed (one after the other) and print the median ratio; overrides --seed")
@@ -563,8 +564,13 @@ def main(argv=None) -> dict:
                     help="print the per-seed table of a saved --json (levels recomputed from its evaluations) and exit")
     args = ap.parse_args(argv)
     if args.from_json:
-        with open(args.from_json) as f:
-            saved = json.load(f)
+        try:
+            with open(args.from_json) as f:
+                saved = json.load(f)
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            raise ConfigError(f"--from-json: cannot read {args.from_json!r} as JSON ({type(e).__name__})") from None
+        if not isinstance(saved, dict) or not (("per_seed" in saved) or ("mmtorchrl" in saved and "sb3" in saved)):
+            raise ConfigError(f"--from-json: {args.from_json!r} is not a file written by --json")
         per_seed = saved.get("per_seed", {args.seed: saved})
         per_seed = {k: {n: summarize(r[n]["evals"]) for n in ("mmtorchrl", "sb3")} for k, r in per_seed.items()}
         seeds_report(per_seed)
@@ -596,4 +602,4 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    one_line_main(main)

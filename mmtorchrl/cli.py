@@ -162,3 +162,38 @@ def check_run_dir(argv: list[str] | None = None) -> None:
                   f"{', ...' if len(runs) > 3 else ''}); choose another hydra.sweep.dir, or resume a run with "
                   f"resume=<its dir>", file=sys.stderr)
             raise SystemExit(2)
+
+
+def checked(rule: str):
+    """An argparse `type=` for a number within `rule` (a config_rules KINDS key: "int>=1", ">0", ...):
+    argparse then answers a bad value with its usage and one `error:` line naming the flag."""
+    import argparse
+
+    from .config_rules import KINDS, check_value
+
+    def parse(text):
+        try:
+            value = float(text)
+            value = int(value) if KINDS[rule][0] and value.is_integer() else value
+            check_value("value", value, rule)
+        except (ValueError, ConfigError):
+            raise argparse.ArgumentTypeError(f"must be {KINDS[rule][2]}, got {text!r}") from None
+        return value
+
+    parse.__name__ = rule
+    return parse
+
+
+def one_line_main(main, argv=None):
+    """Run a command's `main(argv)`: bad input (a ConfigError, or a Hydra error from overrides passed
+    through) becomes one `error:` line on stderr and exit status 2 instead of a traceback."""
+    from hydra.errors import HydraException
+
+    try:
+        return main(argv) if argv is not None else main()
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except HydraException as exc:
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        raise SystemExit(2) from None

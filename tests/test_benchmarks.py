@@ -2,6 +2,8 @@
 import importlib.util
 import os
 
+import pytest
+
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 
 
@@ -38,3 +40,22 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
                         "all three (before)", "fused Adam"}
     assert all(v > 0 for v in out.values())
     assert Actor.recording_pre_activation is record
+
+
+@pytest.mark.parametrize("script, args, line", [
+    ("gpu_scale.py", ["--sizes", "0"], "gpu_scale.py: error: argument --sizes: must be an integer >= 1, got '0'"),
+    ("gpu_scale.py", ["--device", "foo"], "error: --device: unknown device 'foo'; allowed: cpu, cuda, cuda:N"),
+    ("sim_throughput.py", ["--worlds", "moon"], "error: world: unknown world 'moon'; allowed:"),
+    ("update_cost.py", ["--repeats", "0"], "update_cost.py: error: argument --repeats: must be an integer >= 1"),
+    ("vs_sb3.py", ["--from-json", "/no/such.json"], "error: --from-json: cannot read '/no/such.json' as JSON"),
+])
+def test_benchmark_bad_input_is_one_error_line(script, args, line):
+    """Bad flags end in one `error:` line and exit 2 (argparse's usage line may precede it), not a traceback."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", script), *args], capture_output=True,
+                       text=True, timeout=180, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    err = [x for x in r.stderr.splitlines() if x.strip() and not x.startswith("usage:") and not x.startswith(" ")]
+    assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
+    assert "Traceback" not in r.stderr
