@@ -28,6 +28,7 @@ KINDS = {
     "(0,1]": (False, lambda v: 0 < v <= 1, "a number in (0, 1]"),
     "[0,1]": (False, lambda v: 0 <= v <= 1, "a number in [0, 1]"),
     "(0,pi]": (False, lambda v: 0 < v <= math.pi, "a number in (0, pi]"),
+    "finite": (False, lambda v: True, "a finite number"),
 }
 
 TRAIN_RULES = {

@@ -41,6 +41,10 @@ def main(argv=None) -> int:
         print(f"ship: name must be letters, digits and '_', got {a.name!r}", file=sys.stderr)
         return 2
     dest = Path(a.out) if a.out else PRETRAINED_DIR / f"{a.name}.pt"
+    if dest.is_dir():
+        print(f"ship: --out {dest} is a directory; give the file to write (e.g. {dest / (a.name + '.pt')})",
+              file=sys.stderr)
+        return 2
     if dest.exists() and not a.force:
         what = "" if a.out else " (a shipped policy)"
         print(f"ship: {dest} already exists{what}; pass --force to replace it", file=sys.stderr)
@@ -49,6 +53,9 @@ def main(argv=None) -> int:
         dest = export_policy(a.checkpoint, dest, extra={"name": a.name}, actor=a.actor, mirror=a.mirror)
     except ConfigError as e:
         print(e, file=sys.stderr)
+        return 2
+    except (OSError, RuntimeError) as e:  # torch.save's own error for a path it cannot open is a RuntimeError
+        print(f"ship: cannot write {dest} ({type(e).__name__}: {str(e).splitlines()[0][-120:]})", file=sys.stderr)
         return 2
     done = load_checkpoint(dest)["export"]
     print(f"{dest} ({dest.stat().st_size / 1e3:.0f} kB; {done['actor']} actor{', mirror-symmetric' if done['mirror'] else ''})")

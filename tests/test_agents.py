@@ -193,6 +193,13 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
     assert ship.main([str(other), "my_policy", "--force"]) == 0
     assert (tmp_path / "pretrained" / "my_policy.pt").read_bytes() != before
     assert ship.main([str(tmp_path / "missing.pt"), "other"]) == 2
+    # --out an existing folder, or a file that cannot be opened: one line, nothing half-written left behind
+    (tmp_path / "outdir").mkdir()
+    assert ship.main([str(src), "x", "--out", str(tmp_path / "outdir"), "--force"]) == 2
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a file where a folder should be")
+    assert ship.main([str(src), "x", "--out", str(blocker / "x.pt")]) == 2
+    assert [p.name for p in tmp_path.iterdir() if ".tmp" in p.name] == [] and not list((tmp_path / "outdir").iterdir())
 
 
 def test_export_target_actor_and_mirror(tmp_path, monkeypatch):

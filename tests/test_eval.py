@@ -225,8 +225,10 @@ def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
     assert "| fig4b_transport | a (x) | 3 | 0.900 [" in rows[0] and "v_max" in rows[0]
     assert "λ=0.194" in rows[1] and "1 (1 never)" in rows[2]
     assert "early 10.0 [" in rows[3] and "median 5.50" in rows[3]
-    with pytest.raises(SystemExit):
-        table.main([str(tmp_path / "nothing_here")])
+    assert table.main([str(tmp_path / "nothing_here")]) == 2  # one error line, no traceback
+    (tmp_path / "not.json").write_text("{bad")
+    assert table.main([str(tmp_path / "not.json")]) == 2
+    assert "is not a results.json of evaluate.py" in capsys.readouterr().err
 
 
 def test_channel_period_time_per_column(all_run, capsys):

@@ -586,6 +586,15 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
     assert runlog.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err
+    assert runlog.main([str(tmp_path), "--first", "0.5"]) == 2 and "--first: for one run dir" in capsys.readouterr().err
+    untracked = tmp_path / "no_tb_run"  # train.logger.tensorboard=false: a run dir, not a sweep
+    (untracked / "checkpoints").mkdir(parents=True)
+    assert runlog.main([str(untracked)]) == 2 and "run dir: no TensorBoard folder" in capsys.readouterr().err
+    quiet = tmp_path / "quiet_run"
+    SummaryWriter(str(quiet / "tb")).close()  # a run that has logged nothing yet
+    assert runlog.main([str(quiet)]) == 2 and "logged no evaluations yet" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse: --first is a fraction
+        runlog.main([str(quiet), "--first", "2"])
 
 
 @pytest.mark.parametrize("agent", ["ddpg", "td3"])

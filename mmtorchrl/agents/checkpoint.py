@@ -22,8 +22,12 @@ def save_checkpoint(path, payload: dict):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    torch.save({"format": FORMAT, **payload}, tmp)
-    os.replace(tmp, path)
+    try:
+        torch.save({"format": FORMAT, **payload}, tmp)
+        os.replace(tmp, path)
+    except BaseException:  # nothing half-written left behind (a full disk, a path that cannot be opened)
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def load_checkpoint(path, map_location="cpu") -> dict:

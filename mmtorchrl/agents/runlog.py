@@ -24,6 +24,7 @@ import re
 import sys
 from pathlib import Path
 
+from ..cli import checked
 from ..physics.motors import ConfigError
 
 
@@ -239,14 +240,20 @@ def sweep_curves(sweep_dir, path=None) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir")
-    ap.add_argument("--first", type=float, default=None, help="also print the first evaluation reaching this success")
+    ap.add_argument("--first", type=checked("[0,1]"), default=None,
+                    help="also print the first evaluation reaching this success (a fraction; one run only)")
     ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png (a sweep: "
                     "<sweep dir>/sweep_curves.png)")
     ap.add_argument("--scalar", default=None, help="print this logged TensorBoard scalar by frames instead "
                     "(e.g. train/bc_pretrain_loss)")
     a = ap.parse_args(argv)
     one_run = (Path(a.run_dir) / "tb").is_dir()
+    is_run = one_run or (Path(a.run_dir) / "checkpoints").is_dir()  # a sweep dir holds run folders, not checkpoints/
     try:
+        if is_run and not one_run:  # a run trained with train.logger.tensorboard=false: the run-dir message
+            _events(a.run_dir)
+        if not one_run and a.first is not None:
+            raise ConfigError("--first: for one run dir (a sweep's table has a row per run; give one of its runs)")
         if a.scalar is not None:
             print(scalar_table(a.run_dir, a.scalar))
             return 0
@@ -258,6 +265,9 @@ def main(argv=None) -> int:
                 print(sweep_curves(a.run_dir))
             return 0
         hist = eval_history(a.run_dir)
+        if not hist:
+            raise ConfigError(f"run dir: {a.run_dir} logged no evaluations yet (train.eval.every_frames, or the run "
+                              f"has not reached its first one)")
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..cli import checked
 from ..config_rules import check_dataclass
 from ..physics.integrators import free_space_step
 from ..physics.motors import ConfigError, action_to_controls
@@ -372,13 +373,16 @@ def main(argv=None):
                    help="channel_transport: the periodic channel (mmtorchrl.eval.dp_channel)")
     p.add_argument("--headings", type=int, default=None, help="channel_transport: theta nodes (default 24)")
     p.add_argument("--lam", type=float, default=None, help="disturbance lambda (default: D_t = 1.33)")
-    p.add_argument("--duration", type=float, default=300.0, help="localization: steady state averaged, tau")
-    p.add_argument("--goal", type=float, nargs=2, default=None, help="target from (0,0,0); default (20,20) "
+    p.add_argument("--duration", type=checked(">0"), default=300.0, help="localization: steady state averaged, tau")
+    p.add_argument("--goal", type=checked("finite"), nargs=2, default=None, help="target from (0,0,0); default (20,20) "
                    "for timed_arrival (Fig. 6), (10,0) otherwise (Fig. 3f,g)")
-    p.add_argument("--runs", type=int, default=1000)
+    p.add_argument("--runs", type=checked("int>=1"), default=1000,
+                   help="rollouts of the DP's controller (timed_arrival, navigation, localization; the transport "
+                        "checks run 100)")
     for f in DPSettings.__dataclass_fields__.values():
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=None,
-                       help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)}")
+                       help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)} "
+                            f"(navigation) / {getattr(TRANSPORT_SETTINGS, f.name)} (transport)")
     a = p.parse_args(argv)
     given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
     if a.task == "channel_transport":

@@ -16,6 +16,8 @@ import json
 import sys
 from pathlib import Path
 
+from ..physics.motors import ConfigError
+
 
 def _fmt(x, digits=3):
     return "–" if x is None else f"{x:.{digits}f}"
@@ -54,10 +56,23 @@ def rows(results: dict) -> list[list[str]]:
 def result_files(path: Path) -> list[Path]:
     if path.is_file():
         return [path]
+    if not path.exists():
+        raise ConfigError(f"table: {str(path)!r} does not exist; give an evaluate run dir or a results.json")
     files = sorted(path.glob("*/results.json")) or sorted(path.glob("results.json"))
     if not files:
-        raise SystemExit(f"table: no results.json under {str(path)!r}")
+        raise ConfigError(f"table: no results.json under {str(path)!r}")
     return files
+
+
+def read_results(f: Path) -> dict:
+    """A results.json written by evaluate.py, or a one-line ConfigError."""
+    try:
+        res = json.loads(f.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ConfigError(f"table: {str(f)!r} is not a results.json of evaluate.py ({type(e).__name__})") from None
+    if not isinstance(res, dict) or not isinstance(res.get("figures", {}), dict):
+        raise ConfigError(f"table: {str(f)!r} is not a results.json of evaluate.py (no figures mapping)")
+    return res
 
 
 def period_tables(csv_path: Path) -> str:
@@ -86,17 +101,28 @@ def main(argv=None) -> int:
     ap.add_argument("--period", action="store_true",
                     help="also print the channels protocol's channel_period.csv (tau per column of a period)")
     a = ap.parse_args(argv)
-    for p in a.paths:
-        for f in result_files(p):
-            res = json.loads(f.read_text())
-            print(f"\n`{f}` (experiment {res.get('experiment')}, seed {res.get('seed')})\n")
-            print("| figure | policy | n | mean [95% CI] | |")
-            print("|---|---|---|---|---|")
-            for r in rows(res):
-                print("| " + " | ".join(r) + " |")
-            if a.period and (f.parent / "channel_period.csv").exists():
-                print(period_tables(f.parent / "channel_period.csv"))
+    try:
+        for p in a.paths:
+            _print_tables(p, a.period)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _print_tables(p: Path, period: bool):
+    """The tables of every results.json at `p` (a run dir or the file itself), markdown on stdout."""
+    for f in result_files(p):
+        res = read_results(f)
+        print(f"\n`{f}` (experiment {res.get('experiment')}, seed {res.get('seed')})\n")
+        print("| figure | policy | n | mean [95% CI] | |")
+        print("|---|---|---|---|---|")
+        for r in rows(res):
+            print("| " + " | ".join(r) + " |")
+        if period and (f.parent / "channel_period.csv").exists():
+            print(period_tables(f.parent / "channel_period.csv"))
+        elif period:
+            print(f"\n(--period: no channel_period.csv beside {f}; the channels experiment writes it)")
 
 
 if __name__ == "__main__":
