@@ -128,10 +128,12 @@ def test_command_line_bad_input_is_one_line():
     import sys
 
     for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
-                       (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0")):  # was ZeroDivisionError
+                       (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),  # was ZeroDivisionError
+                       (["--task", "transport", "--lam", "5"], "error: --lam: not used by --task transport")):  # was ignored
         r = subprocess.run([sys.executable, "-m", "mmtorchrl.eval.dp", "--motor", "rotor", *args],
                            capture_output=True, text=True)
-        assert r.returncode == 2 and r.stderr.strip().splitlines() == [line], r.stderr
+        err = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
 
 
 def test_evaluate_passes_dp_settings_to_baseline_dp():

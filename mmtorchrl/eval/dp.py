@@ -385,6 +385,13 @@ def main(argv=None):
                             f"(navigation) / {getattr(TRANSPORT_SETTINGS, f.name)} (transport)")
     a = p.parse_args(argv)
     given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    if a.task in ("transport", "channel_transport"):  # SPEC's noise, 100 runs of its own: say so, never ignore
+        for flag, value, default in (("--lam", a.lam, None), ("--goal", a.goal, None), ("--runs", a.runs, 1000),
+                                     ("--duration", a.duration, 300.0)):
+            if value != default:
+                raise ConfigError(f"{flag}: not used by --task {a.task} (the transport DP runs at SPEC's noise and "
+                                  f"checks its controller over 100 runs); allowed there: the DP settings, --motor, --R"
+                                  + (", --world, --headings" if a.task == "channel_transport" else ""))
     if a.task == "channel_transport":
         from .dp_channel import ChannelDPSettings, channel_transport_check
 
