@@ -24,7 +24,7 @@ from .physics.motors import ConfigError
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.ship", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", help="checkpoint file or run dir")
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
     ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")

@@ -238,7 +238,7 @@ def sweep_curves(sweep_dir, path=None) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.agents.runlog", description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir")
     ap.add_argument("--first", type=checked("[0,1]"), default=None,
                     help="also print the first evaluation reaching this success (a fraction; one run only)")

@@ -364,7 +364,7 @@ def main(argv=None):
     from .dp_channel import CHANNEL_DP_WORLDS
     from .protocols import rollout, start_state, steps_for
 
-    p = argparse.ArgumentParser(description=main.__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m mmtorchrl.eval.dp", description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor", choices=["full_control", "rotor", "translator"])
     p.add_argument("--R", type=float, default=None)
     p.add_argument("--task", default="timed_arrival",

@@ -96,7 +96,7 @@ def period_tables(csv_path: Path) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="Markdown tables of evaluate.py results")
+    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.eval.table", description="Markdown tables of evaluate.py results")
     ap.add_argument("paths", nargs="+", type=Path, help="evaluate run dirs or results.json files")
     ap.add_argument("--period", action="store_true",
                     help="also print the channels protocol's channel_period.csv (tau per column of a period)")
