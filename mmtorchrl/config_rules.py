@@ -23,6 +23,7 @@ KINDS = {
     "int>=0": (True, lambda v: v >= 0, "an integer >= 0"),
     "int>=1": (True, lambda v: v >= 1, "an integer >= 1"),
     "int>=2": (True, lambda v: v >= 2, "an integer >= 2"),
+    "int>=4": (True, lambda v: v >= 4, "an integer >= 4"),
     ">0": (False, lambda v: v > 0, "a number > 0"),
     ">=0": (False, lambda v: v >= 0, "a number >= 0"),
     "(0,1]": (False, lambda v: 0 < v <= 1, "a number in (0, 1]"),

@@ -57,8 +57,11 @@ def test_nodes_where_a_motor_does_not_fit_are_moved_where_it_does(straight):
 def test_errors():
     with pytest.raises(ConfigError, match="periodic map"):
         ChannelTransportDP(MotorEnv(motor="translator", world="square_channel", num_envs=1))
-    with pytest.raises(ConfigError, match="even samples"):
+    with pytest.raises(ConfigError, match=r"channel dp.samples: must be even \(antithetic pairs\), got 3"):
         ChannelDPSettings(samples=3)
+    with pytest.raises(ConfigError, match="channel dp.headings: must be an integer >= 4, got 0"):
+        ChannelDPSettings(headings=0)  # one field named (the message listed spacing and samples too)
+    assert type(ChannelDPSettings(headings=8.0).headings) is int
 
 
 COARSE = ChannelDPSettings(spacing=1.0, headings=8, samples=2, v_levels=3, iters=300)

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..config_rules import check_dataclass
 from ..physics.integrators import standard_normal
 from ..physics.maps import CONTACT
 from ..physics.motors import ConfigError, action_to_controls
@@ -73,10 +74,13 @@ class ChannelDPSettings:
     seed: int = 0
     handover: float = 10.0  # a: ChannelHybridPolicy hands over to the planner nearer than this along +y
 
+    RULES = {"spacing": ">0", "headings": "int>=4", "samples": "int>=2", "w_levels": "int>=2", "v_levels": "int>=2",
+             "iters": "int>=1", "tol": ">0", "seed": "int>=0", "handover": ">=0"}
+
     def __post_init__(self):
-        if not (self.spacing > 0 and self.headings >= 4 and self.samples >= 2 and self.samples % 2 == 0):
-            raise ConfigError(f"channel dp: spacing > 0, headings >= 4 and an even samples >= 2 required, got "
-                              f"spacing={self.spacing}, headings={self.headings}, samples={self.samples}")
+        check_dataclass(self, self.RULES, "channel dp")
+        if self.samples % 2:
+            raise ConfigError(f"channel dp.samples: must be even (antithetic pairs), got {self.samples}")
 
 
 class ChannelTransportDP:
