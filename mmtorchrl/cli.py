@@ -74,9 +74,10 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 unknown = [p for p in picked if p not in options and p != "null"]
                 if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
                     allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
-                    hint = ""
-                    if key == "world" and ("/" in unknown[0] or unknown[0].lower().endswith((".png", ".npy"))):
-                        hint = f" (a map file: world=map world.name={unknown[0]})"
+                    from .envs.worlds import is_map_path
+
+                    hint = f" (a map file: world=map world.name={unknown[0]})" if key == "world" and is_map_path(
+                        unknown[0]) else ""
                     fail(f"{key}: unknown option {unknown[0]!r}; allowed: {allowed}{hint}")
                 groups.append(line)
             single.append(line)
@@ -185,15 +186,13 @@ def checked(rule: str):
 
 
 def one_line_main(main, argv=None):
-    """Run a command's `main(argv)`: bad input (a ConfigError, or a Hydra error from overrides passed
-    through) becomes one `error:` line on stderr and exit status 2 instead of a traceback."""
+    """Run a command's `main(argv)` under `one_line_errors`: bad input (a ConfigError, or a Hydra error
+    from overrides passed through) becomes one `error:` line on stderr and exit status 2."""
     from hydra.errors import HydraException
 
     try:
-        return main(argv) if argv is not None else main()
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
+        wrapped = one_line_errors(main)
+        return wrapped(argv) if argv is not None else wrapped()
     except HydraException as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         raise SystemExit(2) from None

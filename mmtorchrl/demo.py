@@ -66,10 +66,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    from .physics.motors import ConfigError
+    from .cli import one_line_main
 
-    try:
-        main()
-    except ConfigError as e:  # bad input: one line, no traceback
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
+    one_line_main(main)

@@ -24,8 +24,10 @@ def world_tag(name) -> str:
     resolver `${world_tag:${world.name}}` of conf/config.yaml's run dirs."""
     import re
 
+    from .envs.worlds import is_map_path
+
     name = str(name)
-    if re.search(r"[\\/]", name) or name.lower().endswith((".png", ".npy")):
+    if is_map_path(name):
         stem = re.split(r"[\\/]", name.rstrip("/\\"))[-1]  # either separator, whatever this OS uses
         return "map_" + (stem.rsplit(".", 1)[0] if "." in stem else stem)
     return name

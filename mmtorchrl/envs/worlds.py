@@ -11,6 +11,11 @@ from ..physics.motors import ConfigError
 WORLDS = ("free_space", "square_channel", "cross_channel")
 
 
+def is_map_path(world: str) -> bool:
+    """Whether a world name names a map file rather than one of WORLDS (what make_obstacle_map loads)."""
+    return world.lower().endswith((".png", ".npy")) or any(c in world for c in "/\\.")
+
+
 def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
     """None for free space, else a prepared ObstacleMap."""
     if not isinstance(world, str) or not world:
@@ -21,7 +26,7 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
         grid = square_channel(periodic)
     elif world == "cross_channel":
         grid = cross_channel(periodic)
-    elif world.lower().endswith((".png", ".npy")) or "/" in world or "." in world:
+    elif is_map_path(world):
         grid = load_map(world)
     else:
         raise ConfigError(f"world: unknown world {world!r}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")

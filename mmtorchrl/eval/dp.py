@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import torch
 
-from ..cli import checked
+from ..cli import checked, one_line_main
 from ..config_rules import check_dataclass
 from ..physics.integrators import free_space_step
 from ..physics.motors import ConfigError, action_to_controls
@@ -451,10 +451,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    import sys
-
-    try:
-        main()
-    except ConfigError as e:  # bad input: one line, no traceback
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
+    one_line_main(main)
