@@ -9,6 +9,11 @@ per-substep torch Euler-Maruyama loop (channel: Eq. 7 force, hard-core projectio
 sensor gather for every motor at every substep, no short-cuts). "kernels" is the same physics +
 sensor + reward work called directly, without TorchRL's EnvBase.step bookkeeping. Figures are
 motor control-steps/s and the ratios to the reference.
+
+When N = 1024 is measured, a numpy per-substep free-space loop (issue 2's own yardstick: "a numpy
+per-substep loop does about 150 k") is timed in the same run too, and issue 2's targets are
+printed beside the measured figures both as stated (1.5 M free, 300 k square channel at N = 1024)
+and scaled by this run's numpy loop (10x and 2x it), since the speed of this shared VM varies.
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ import os
 import sys
 import time
 
+import numpy as np
 import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
@@ -25,6 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from mmtorchrl.cli import checked, one_line_main  # noqa: E402
 from mmtorchrl.envs import MotorEnv  # noqa: E402
 from mmtorchrl.physics import action_to_controls, draw_noise, reference_step, sensor_crop  # noqa: E402
+from mmtorchrl.physics.motors import make_motor_params  # noqa: E402
 from mmtorchrl.physics.obstacles import obstacle_substeps_torch, set_num_threads  # noqa: E402
 
 
@@ -83,6 +90,50 @@ def bench(world: str, n: int, seconds: float, device: str):
 
     t_ref = timed(reference, seconds / 2, min_reps=1)
     return n / t_ours, n / t_kernel, n / t_ref
+
+
+def numpy_step(x, y, th, w, v, p, rng=None, noise=None):
+    """The issue's yardstick: one control step as a numpy loop over the 100 substeps (float64),
+    noise drawn per substep from `rng` (or taken from `noise`, (N, S, 3), for the test)."""
+    for k in range(p.n_substeps):
+        xi = rng.standard_normal((3, x.shape[0])) if noise is None else noise[:, k, :].T
+        c, s = np.cos(th), np.sin(th)
+        x = x + v * c * p.dt + p.sigma_r * xi[0]
+        y = y + v * s * p.dt + p.sigma_r * xi[1]
+        th = th + w * p.dt + p.sigma_theta * xi[2]
+    return x, y, th
+
+
+def numpy_reference(n: int, seconds: float) -> float:
+    """Motor control-steps/s of `numpy_step` for n full-control motors (random turn, full speed)."""
+    p, rng = make_motor_params("full_control"), np.random.default_rng(0)
+    w, v = rng.uniform(-1, 1, n) * p.w_max, np.full(n, p.v_max)
+    state = [np.zeros(n), np.zeros(n), np.zeros(n)]
+
+    def run():
+        state[:] = numpy_step(*state, w, v, p, rng)
+
+    return n / timed(run, seconds, min_reps=1)
+
+
+TARGETS = {"free_space": (1.5e6, 10.0), "square_channel": (3.0e5, 2.0)}  # issue 2 at N = 1024: absolute, x numpy
+
+
+def print_targets(rows, numpy_rate: float):
+    """Issue 2's targets at N = 1024 beside this run's MotorEnv.step figures: as stated, and scaled
+    by this run's numpy loop (the issue quotes ~150 k for it, so 1.5 M = 10x and 300 k = 2x)."""
+    print(f"numpy per-substep free-space loop, N = 1024: {numpy_rate:,.0f} motor-steps/s (issue 2 quotes ~150 k)")
+    out = {}
+    for world, n, ours, _kern, _ref in rows:
+        if n != 1024 or world not in TARGETS:
+            continue
+        absolute, times = TARGETS[world]
+        scaled = times * numpy_rate
+        out[world] = (ours, absolute, scaled)
+        print(f"issue 2 target, {world} N = 1024: MotorEnv.step {ours:,.0f} = {ours / numpy_rate:.1f}x numpy; "
+              f"stated {absolute:,.0f} {'met' if ours >= absolute else 'missed'}; "
+              f"scaled {times:g}x numpy = {scaled:,.0f} {'met' if ours >= scaled else 'missed'}")
+    return out
 
 
 def breakdown(world: str, n: int, seconds: float, device: str):
@@ -145,6 +196,8 @@ def main(argv=None):
             rows.append((world, n, ours, kern, ref))
             print(f"{world:<15}{n:>7}{ours:>17,.0f}{kern:>12,.0f}{ref:>13,.0f}{ours / ref:>8.1f}x{kern / ref:>8.1f}x",
                   flush=True)
+    if any(r[1] == 1024 for r in rows):
+        print_targets(rows, numpy_reference(1024, args.seconds))
     return rows
 
 

@@ -3,6 +3,7 @@ import importlib.util
 import os
 
 import pytest
+import torch
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 
@@ -59,3 +60,34 @@ def test_benchmark_bad_input_is_one_error_line(script, args, line):
     err = [x for x in r.stderr.splitlines() if x.strip() and not x.startswith("usage:") and not x.startswith(" ")]
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_sim_throughput_numpy_yardstick_is_the_reference_loop():
+    """The numpy loop the issue's targets are scaled by integrates the same physics as reference_step."""
+    import numpy as np
+
+    from mmtorchrl.physics import reference_step
+    from mmtorchrl.physics.motors import make_motor_params
+
+    mod = _load("sim_throughput")
+    p = make_motor_params("full_control", R=2.0)
+    g = torch.Generator().manual_seed(3)
+    n = 16
+    pose = torch.randn(n, 3, generator=g, dtype=torch.float64)
+    w = (torch.rand(n, generator=g, dtype=torch.float64) * 2 - 1) * p.w_max
+    v = torch.rand(n, generator=g, dtype=torch.float64) * p.v_max
+    noise = torch.randn(n, p.n_substeps, 3, generator=g, dtype=torch.float64)
+    ref = reference_step(pose, w, v, p, noise)
+    x, y, th = mod.numpy_step(*(pose[:, i].numpy() for i in range(3)), w.numpy(), v.numpy(), p, noise=noise.numpy())
+    wrapped = np.remainder(th + np.pi, 2 * np.pi) - np.pi
+    np.testing.assert_allclose(np.stack([x, y, wrapped], -1), ref.numpy(), atol=1e-9)
+
+
+def test_sim_throughput_targets_block(capsys):
+    mod = _load("sim_throughput")
+    rows = [("free_space", 1024, 9e5, 1e6, 1e5), ("square_channel", 1024, 2e5, 2e5, 1e4), ("free_space", 64, 1.0, 1.0, 1.0)]
+    out = mod.print_targets(rows, numpy_rate=8e4)
+    assert out == {"free_space": (9e5, 1.5e6, 8e5), "square_channel": (2e5, 3e5, 1.6e5)}
+    text = capsys.readouterr().out
+    assert "free_space N = 1024: MotorEnv.step 900,000 = 11.2x numpy; stated 1,500,000 missed; scaled 10x numpy = 800,000 met" in text
+    assert "square_channel N = 1024: MotorEnv.step 200,000 = 2.5x numpy; stated 300,000 missed; scaled 2x numpy = 160,000 met" in text
