@@ -193,8 +193,12 @@ def compose_config(args):
     task = getattr(args, "task", "free")
     if task not in TASKS:
         raise SystemExit(f"--task: unknown task {task!r}; allowed: {', '.join(TASKS)}")
+    from mmtorchrl.cli import check_overrides
+
+    overrides = TASKS[task] + list(args.overrides)
+    check_overrides(os.path.join(ROOT, "conf"), "config", overrides)  # one line naming the key, as train.py
     with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base=None):
-        cfg = compose("config", overrides=TASKS[task] + list(args.overrides))
+        cfg = compose("config", overrides=overrides)
     cfg.collector.total_frames = int(args.max_frames)
     cfg.train.eval.every_frames = int(args.eval_every)
     if args.eval_episodes:

@@ -128,6 +128,13 @@ def _key_paths(node, prefix: str = "") -> list[str]:
     return out
 
 
+def reused_run_dir(where, key: str = "hydra.run.dir") -> str:
+    """The one-line refusal of a fresh run into a dir that holds checkpoints (this module's check
+    before Hydra starts, and the Trainer's for runs built without train.py)."""
+    return (f"{key}: {str(where)!r} already holds a run's checkpoints; resume={where} continues that run, "
+            f"or choose another {key}")
+
+
 def check_run_dir(argv: list[str] | None = None) -> None:
     """Exit with one line (status 2) before Hydra starts when a fresh run (no `resume=`) names a
     `hydra.run.dir` that already holds `checkpoints/last.pt`, or a multirun names a `hydra.sweep.dir`
@@ -153,8 +160,7 @@ def check_run_dir(argv: list[str] | None = None) -> None:
         return
     where = Path(where)
     if not multirun and (where / "checkpoints" / "last.pt").exists():
-        print(f"error: hydra.run.dir: {str(where)!r} already holds a run's checkpoints; resume={where} continues "
-              f"that run, or choose another hydra.run.dir", file=sys.stderr)
+        print(f"error: {reused_run_dir(where)}", file=sys.stderr)
         raise SystemExit(2)
     if multirun and where.is_dir():
         runs = sorted(p.parent.parent.name for p in where.glob("*/checkpoints/last.pt"))

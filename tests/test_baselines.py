@@ -167,3 +167,11 @@ def test_pose_grid_reads_the_position_rounded_to_the_grid():
     for bad in (-1.0, "fine"):
         with pytest.raises(ConfigError, match="baseline.pose_grid"):
             make_baseline(env, pose_grid=bad)
+
+
+def test_make_baseline_names_unknown_and_bad_fields_as_the_baseline_node():
+    env = MotorEnv(motor="rotor", num_envs=2)
+    with pytest.raises(ConfigError, match=r"^baseline: unknown \['bogus'\]; allowed: "):
+        make_baseline(env, "steer", bogus=1)
+    with pytest.raises(ConfigError, match=r"^baseline\.translator_rule: unknown 'spin'"):
+        make_baseline(env, "steer", translator_rule="spin")

@@ -49,6 +49,8 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
     ("sim_throughput.py", ["--worlds", "moon"], "error: world: unknown world 'moon'; allowed:"),
     ("update_cost.py", ["--repeats", "0"], "update_cost.py: error: argument --repeats: must be an integer >= 1"),
     ("vs_sb3.py", ["--from-json", "/no/such.json"], "error: --from-json: cannot read '/no/such.json' as JSON"),
+    ("update_cost.py", ["--", "env.foo=1"], "error: env.foo: no such config key; keys of env: num_envs"),
+    ("vs_sb3.py", ["--", "motor=rotr"], "error: motor: unknown option 'rotr'; allowed: full_control, rotor, translator"),
 ])
 def test_benchmark_bad_input_is_one_error_line(script, args, line):
     """Bad flags end in one `error:` line and exit 2 (argparse's usage line may precede it), not a traceback."""

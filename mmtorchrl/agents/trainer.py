@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from ..cli import reused_run_dir
 from ..config_rules import TRAIN_RULES, check_config
 from ..envs.worlds import min_distance_or_threshold
 from ..factories import make_env
@@ -184,9 +185,7 @@ class Trainer:
         if cfg.get("resume"):
             self.load(cfg.resume)
         elif (self.run_dir / "checkpoints" / "last.pt").exists():  # never overwrite another run's checkpoints
-            raise ConfigError(f"run dir: {str(self.run_dir)!r} already holds a run's checkpoints; "
-                              f"resume={self.run_dir} continues that run, or choose another hydra.run.dir "
-                              f"(hydra.sweep.dir for a multirun)")
+            raise ConfigError(reused_run_dir(self.run_dir))
         self.curriculum.advance(0, self.env)
 
     # ---- checkpoints --------------------------------------------------------------------------

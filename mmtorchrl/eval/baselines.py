@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 import torch
 
-from ..config_rules import check_dataclass
+from ..config_rules import check_dataclass, check_given
 from ..physics.maps import CONTACT
 from ..physics.motors import MOTOR_TYPES, ConfigError
 
@@ -375,10 +375,7 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     programming controller of `mmtorchrl.eval.dp` (free space), with the steer/cone rule as fallback;
     in the square or cross channel the transport DP of `mmtorchrl.eval.dp_channel` for targets far
     ahead along +y, with the planner for the others (ChannelHybridPolicy)."""
-    unknown = set(params) - set(BaselineParams.__dataclass_fields__)
-    if unknown:
-        raise ConfigError(f"baseline params: unknown {sorted(unknown)}; allowed: "
-                          f"{', '.join(BaselineParams.__dataclass_fields__)}")
+    check_given(BaselineParams, params, "baseline")
     if kind == "dp" and env.prepared_map is not None:
         from .dp_channel import ChannelDPSettings, ChannelHybridPolicy
 
