@@ -104,3 +104,32 @@ def test_documented_command_parses(doc, prog, rest, monkeypatch, capsys):
             pytest.skip("the tool named in prose, without the arguments it needs: not a command line")
         pytest.fail(f"{doc}: `python {prog} {rest}` is refused: {err} (exit {e.code})")
     pytest.fail(f"{prog}: main() returned without parsing its arguments")
+
+
+def _policy_entries():
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    out = []
+    for doc, prog, rest in COMMANDS:
+        if prog != "evaluate.py":
+            continue
+        for o in OverridesParser.create().parse_overrides([a for a in shlex.split(rest) if "=" in a]):
+            if o.key_or_group == "policies" and isinstance(o.value(), list):
+                out += [(doc, str(p)) for p in o.value()]
+    return out
+
+
+def test_documented_policies_exist():
+    """Every policies=[...] entry of a documented evaluate.py command is a baseline spec that parses or
+    a shipped policy name (mmtorchrl.list_pretrained()); checkpoint paths are not checked."""
+    from mmtorchrl import list_pretrained
+    from mmtorchrl.eval.baselines import parse_baseline
+
+    entries = _policy_entries()
+    assert len(entries) > 20
+    shipped = set(list_pretrained())
+    for doc, name in entries:
+        if name.startswith("baseline"):
+            parse_baseline(name)
+        elif "/" not in name and not name.endswith(".pt"):
+            assert name in shipped, f"{doc}: policy {name!r} is neither shipped ({', '.join(sorted(shipped))}) nor a path"
