@@ -128,3 +128,47 @@ def test_channel_step_equals_the_per_substep_eq7_reference_near_a_wall(backend):
     free = reference_step(pose, w, v, p, noise)  # the same motion without the wall
     push = fast[:, 0] - free[:, 0]
     assert (push >= -1e-12).all() and push[0] > 0.05  # pushed away from the wall (+x), most at 2.03a
+
+
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+@pytest.mark.parametrize("thick", [1, 2])
+def test_a_kick_past_a_wall_pixel_centre_never_ends_beyond_the_wall(backend, thick):
+    """A motor in contact with a wall (x = 18, pixel centres from x = 20) kicked towards it in one
+    substep by 2.2-3.9a, past the centre of the pixels it then overlaps: the hard-core projection
+    must not push it out on the far side (it used to: a 2.5a kick through a one-pixel line landed at
+    x = 22.5, a ~4-sigma event per substep at lambda = 2). Kicks of 4.5a+ land clear of the line's
+    pixels (a > 7-sigma event at lambda = 2) and are not this test's concern."""
+    grid = np.zeros((40, 40), dtype=np.uint8)
+    grid[20:20 + thick, 5:35] = 1
+    omap = prepare_map(grid, sensor_size=10)
+    p = make_motor_params("full_control", lam=2.0, rotational_noise=False)
+    kicks = torch.linspace(2.2, 3.9, 18, dtype=torch.float64)
+    n = kicks.numel()
+    pose = torch.tensor([[18.0, 20.0, 0.0]], dtype=torch.float64).repeat(n, 1)
+    noise = torch.zeros(n, p.n_substeps, 3, dtype=torch.float64)
+    noise[:, 0, 0] = kicks / p.sigma_r  # the first substep's kick along +x, nothing else
+    zero = torch.zeros(n, dtype=torch.float64)
+    out = channel_step(pose, zero, zero, p, omap, noise=noise, backend=backend)
+    _check_valid(omap, out)
+    assert (out[:, 0] < 20).all(), out[:, 0]
+
+
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+def test_a_motor_driven_obliquely_into_a_wall_slides_along_it(backend):
+    """The tunnelling guard rejects only candidates past a pixel centre: a noise-free motor driven
+    at 0.3-1.2 rad into a straight wall stays at the wall and slides along it by at least
+    0.9 v t_c sin(heading) (a rejected substep would stall it; the row of pixel spheres is
+    corrugated, so the slide is not exactly that)."""
+    grid = np.zeros((40, 60), dtype=np.uint8)
+    grid[20:22, :] = 1
+    omap = prepare_map(grid, sensor_size=10)
+    p = make_motor_params("full_control", translational_noise=False, rotational_noise=False)
+    heading = torch.linspace(0.3, 1.2, 4, dtype=torch.float64)  # 0 = straight into the wall (+x)
+    n = heading.numel()
+    pose = torch.stack([torch.full((n,), 18.0, dtype=torch.float64), torch.full((n,), 20.0, dtype=torch.float64),
+                        heading], -1)
+    out = channel_step(pose, torch.zeros(n, dtype=torch.float64), torch.full((n,), p.v_max, dtype=torch.float64), p,
+                       omap, noise=torch.zeros(n, p.n_substeps, 3, dtype=torch.float64), backend=backend)
+    _check_valid(omap, out)
+    assert ((out[:, 0] > 17.9) & (out[:, 0] < 18.0)).all(), out  # at the wall (Eq. 7 holds it just off contact)
+    assert (out[:, 1] - 20.0 >= 0.9 * p.v_max * p.t_c * torch.sin(heading)).all(), out

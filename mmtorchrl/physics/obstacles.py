@@ -11,12 +11,15 @@ Method near walls (documented in docs/PHYSICS.md):
    centre, where one pixel gives 0.10a), so the cap never binds; it only stops explicit Euler
    from blowing up when D_t is large (lambda up to 2 means D_t up to 160, 120x the mobility).
 3. Hard-core contact: after the substep the motor centre is projected out of every pixel
-   sphere it overlaps (centre distance < 2a), twice. If the result still overlaps a pixel, lies
-   in an obstacle pixel or leaves the map, the translation of that substep is rejected (the
-   motor stays; its orientation still moves). A motor therefore never ends up inside an
-   obstacle, and never produces NaN/inf. Tunnelling through an obstacle would need a single
-   substep displacement > 4a (over the 2a exclusion on both sides of a one-pixel line): at
-   lambda = 2 (sigma = 0.57a per axis) that is a > 7-sigma event.
+   sphere it overlaps (centre distance < 2a), twice. If the candidate has passed the centre of a
+   pixel it overlaps (seen from the substep's start, `crossed_pixel_centre`: the projection would
+   push it out on the far side of the wall), or the result still overlaps a pixel, lies in an
+   obstacle pixel or leaves the map, the translation of that substep is rejected (the motor
+   stays; its orientation still moves). A motor therefore never ends up inside an obstacle, and
+   never produces NaN/inf. Tunnelling through an obstacle would need a single substep
+   displacement that lands clear of the wall's far side: > 4a beyond contact for a one-pixel
+   line (the 2a exclusion on both sides), > 5a for the channels' two-pixel walls: at lambda = 2
+   (sigma = 0.57a per axis) a > 7-sigma event.
 
 Motors whose whole free-space path through the control step keeps more than the cut-off from
 every pixel feel exactly zero force, so `channel_step` integrates them with the vectorised
@@ -91,6 +94,18 @@ def is_valid_position(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
     return omap.in_bounds(xy) & ~(occ & (d2 < lim)).any(-1)
 
 
+def crossed_pixel_centre(omap: ObstacleMap, cand: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+    """(M,) bool: the candidate overlaps (centre distance < 2a) an obstacle pixel whose centre it has
+    passed, seen from the substep's start: (cand - pixel) . (start - pixel) < 0. Projecting such a
+    candidate out of its pixels would push it out on the far side of the wall (tunnelling), so its
+    translation is rejected. A motor sliding along a wall never meets this: its start and candidate
+    lie on the same side of every pixel it touches."""
+    occ, relx, rely = _window(omap, cand)
+    sx = relx + (start[:, 0] - cand[:, 0])[:, None]
+    sy = rely + (start[:, 1] - cand[:, 1])[:, None]
+    return (occ & (relx * relx + rely * rely < CONTACT * CONTACT) & (relx * sx + rely * sy < 0)).any(-1)
+
+
 def _project_out(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
     for _ in range(_PROJECTION_ITERS):
         occ, relx, rely = _window(omap, xy)
@@ -114,8 +129,9 @@ def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: Obstac
         cand = xy + drift + prop[:, k]
         if sig > 0:
             cand = cand + sig * noise[:, k, :2]
+        crossed = crossed_pixel_centre(omap, cand, xy)
         cand = _project_out(omap, cand)
-        ok = is_valid_position(omap, cand)
+        ok = is_valid_position(omap, cand) & ~crossed
         xy = torch.where(ok[:, None], cand, xy)
     return torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
 
@@ -143,8 +159,10 @@ def set_num_threads(n: int):
 if _HAVE_NUMBA:
 
     @numba.njit(cache=True, fastmath=False, inline="always")
-    def _nb_window_push(x, y, noff, ncnt, pad, H, Wm, periodic, mode):
-        """mode 0: force (fx, fy); mode 1: projection push; mode 2: validity (1.0 valid / 0.0).
+    def _nb_window_push(x, y, noff, ncnt, pad, H, Wm, periodic, mode, ox=0.0, oy=0.0):
+        """mode 0: force (fx, fy); mode 1: projection push; mode 2: validity (1.0 valid / 0.0);
+        mode 3: crossing (1.0 when (x, y) overlaps a pixel whose centre it has passed as seen from
+        the substep's start (ox, oy), see `crossed_pixel_centre`; else 0.0).
 
         Visits only the obstacle pixels of the 5x5 window (from the map's neighbor table)."""
         if mode == 2:
@@ -171,6 +189,10 @@ if _HAVE_NUMBA:
                 if d2 < lim:
                     return 0.0, 0.0
                 continue
+            if mode == 3:
+                if d2 < CONTACT * CONTACT and rx * (rx + ox - x) + ry * (ry + oy - y) < 0.0:
+                    return 1.0, 0.0
+                continue
             if mode == 0:
                 if d2 < CUTOFF * CUTOFF:
                     d = max(math.sqrt(d2), 1e-6)
@@ -184,6 +206,8 @@ if _HAVE_NUMBA:
                 ay += m * ry
         if mode == 2:
             return 1.0, 0.0
+        if mode == 3:
+            return 0.0, 0.0
         return ax, ay
 
     @numba.njit(cache=True, inline="always")
@@ -226,6 +250,9 @@ if _HAVE_NUMBA:
                 if _nb_clearance(cx, cy, clearance, res, H, Wm, periodic) >= CONTACT:
                     x = cx
                     y = cy
+                    continue
+                crossed, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 3, x, y)
+                if crossed > 0.5:  # past a pixel centre: the projection would push it out beyond the wall
                     continue
                 for _ in range(_PROJECTION_ITERS):
                     px, py = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 1)
