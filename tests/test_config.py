@@ -292,3 +292,16 @@ def test_integer_settings_given_as_whole_floats_become_ints():
 
     b, d = BaselineParams(lookahead=5.0), DPSettings(w_levels=9.0, samples=4.8e1)
     assert type(b.lookahead) is int and type(d.w_levels) is int and d.samples == 48 and type(d.samples) is int
+
+
+def test_default_R_table_is_conf_motor():
+    """physics.motors.DEFAULT_R (gym ids, evaluate's baselines) is conf/motor/*.yaml's R."""
+    import yaml
+
+    from mmtorchrl.physics.motors import DEFAULT_R, MOTOR_TYPES
+
+    root = os.path.join(os.path.dirname(__file__), "..", "conf", "motor")
+    assert set(DEFAULT_R) == set(MOTOR_TYPES)
+    for motor, R in DEFAULT_R.items():
+        with open(os.path.join(root, f"{motor}.yaml")) as f:
+            assert yaml.safe_load(f)["R"] == R, motor

@@ -45,7 +45,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from tensordict import TensorDict
 
-from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, ConfigError
+from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, DEFAULT_R, ConfigError
 from ..physics.sensor import local_target
 from .motor_env import MotorEnv
 
@@ -377,7 +377,6 @@ def make_vector_env(cfg, num_envs: int | None = None, obs_mode: str = "heading",
 
 # ---- registration ---------------------------------------------------------------------------
 _MOTORS = {"FullControl": "full_control", "Rotor": "rotor", "Translator": "translator"}
-_DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}  # as conf/motor/*.yaml
 _WORLDS = {"FreeSpace": "free_space", "SquareChannel": "square_channel", "CrossChannel": "cross_channel"}
 _TASKS = {"": "navigation", "-Localization": "localization", "-TimedArrival": "timed_arrival"}
 
@@ -417,7 +416,7 @@ def register_envs() -> list[str]:
                     id=env_id,
                     entry_point="mmtorchrl.envs.gym:_single_entry_point",
                     vector_entry_point="mmtorchrl.envs.gym:_vector_entry_point",
-                    kwargs=dict(motor=motor, R=_DEFAULT_R[motor], world=world, task=task, _id=env_id),
+                    kwargs=dict(motor=motor, R=DEFAULT_R[motor], world=world, task=task, _id=env_id),
                     disable_env_checker=False,
                 )
     return ids

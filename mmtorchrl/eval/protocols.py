@@ -21,13 +21,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs import MotorEnv
 from ..config_rules import check_given
-from ..physics.motors import ACTION_NAMES, ConfigError, mirror_action
+from ..physics.motors import ACTION_NAMES, DEFAULT_R, ConfigError, mirror_action
 from . import figures
 from .baselines import make_baseline, parse_baseline
 from .stats import proportion, summary
 
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
-DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
 # worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,

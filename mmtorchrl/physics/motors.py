@@ -17,6 +17,9 @@ ACTION_LOW = {"full_control": (-1.0, 0.0), "rotor": (-1.0,), "translator": (0.0,
 ACTION_HIGH = {"full_control": (1.0, 1.0), "rotor": (1.0,), "translator": (1.0,)}
 
 DEFAULT_D_T = 1.33  # a^2/tau, Stokes-Einstein for a 1 um sphere
+# conf/motor/*.yaml's R: what train.py, evaluate.py's baselines and the gym ids use when none is given
+# (MotorEnv / make_motor_params with R=None: 1.0 for every motor)
+DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
 
 
 class ConfigError(ValueError):
