@@ -284,3 +284,26 @@ def test_blind_policy_in_a_channel_gets_a_note(capsys):
     assert len(err) == 1 and "cannot see the walls" in err[0] and "world=free_space" in err[0]
     assert not _note_if_blind(sees, ["cross_channel"]) and not _note_if_blind(base, ["cross_channel"])
     assert capsys.readouterr().err == ""
+
+
+def test_channel_first_passage_runs_the_same_100a_course_in_both_channels(tmp_path, monkeypatch):
+    """SPEC Fig. 5f: 1000 runs (14,5,0) -> (14,105), square vs cross; the trajectory panels run to
+    SPEC's trajectory targets, (14,105) square and (14,115) cross."""
+    from mmtorchrl.eval import protocols
+
+    seen = []
+    real = protocols.start_state
+
+    def recording(env, start, goal):
+        seen.append((env.world, env.periodic, env.num_envs, tuple(goal[0].tolist())))
+        return real(env, start, goal)
+
+    monkeypatch.setattr(protocols, "start_state", recording)
+    evaluate(_cfg("experiment=channels", "policies=[baseline@full_control]", "evaluate.channels.first_passage_runs=6",
+                  "evaluate.channels.show=2"), str(tmp_path))
+    finite = [(w, n, g) for w, periodic, n, g in seen if not periodic]
+    assert ("square_channel", 6, (14.0, 105.0)) in finite and ("cross_channel", 6, (14.0, 105.0)) in finite
+    assert ("cross_channel", 2, (14.0, 115.0)) in finite  # the cross channel's trajectory runs
+    assert not any(w == "square_channel" and g != (14.0, 105.0) for w, _, g in finite)
+    rows = (tmp_path / "channels" / "first_passage.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 6

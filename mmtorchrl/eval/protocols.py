@@ -27,10 +27,12 @@ from .baselines import make_baseline, parse_baseline
 from .stats import proportion, summary
 
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
-CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}
+CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories (SPEC)
+FIRST_PASSAGE_GOAL = (14.0, 105.0)  # Fig. 5f, both channels (SPEC: square vs cross over the same 100a)
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
 # worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,
-# transport 30 + k. mmtorchrl.eval.dp_channel's transport check uses the same.
+# transport 30 + k, the cross channel's own trajectory runs 50 + k. mmtorchrl.eval.dp_channel's
+# transport check uses the same.
 CHANNEL_SEED_INDEX = {"square_channel": 0, "cross_channel": 1}
 # Seed offsets of the Fig. 4c runs, by the value of lambda (not its position in
 # evaluate.localization.lambdas): SPEC's eight lambdas 10 + their index in this list (so the paper
@@ -417,8 +419,9 @@ def _note_if_blind(entry: PolicyEntry, worlds) -> bool:
 
 @torch.no_grad()
 def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
-    """Fig. 5: trajectories in the finite square and cross channels (a-d), transport in the
-    unbounded (periodic) channels (e), first-passage times (14,5,0) -> end of channel (f)."""
+    """Fig. 5: trajectories in the finite square and cross channels (a-d: (14,5,0) -> (14,105) /
+    (14,115)), transport in the unbounded (periodic) channels (e), first-passage times (14,5,0) ->
+    (14,105) in both finite channels (f: the same 100a course)."""
     res, rows, fp_rows, period_rows = {}, [], [], []
     worlds = list(cfg.worlds)
     unknown = [w for w in worlds if w not in CHANNEL_GOALS]
@@ -433,11 +436,13 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         per_world = {}
         for world in worlds:
             goal = torch.tensor([CHANNEL_GOALS[world]])
+            fp_goal = torch.tensor([FIRST_PASSAGE_GOAL])
             wi = CHANNEL_SEED_INDEX[world]
-            # first passage in the finite channel; its first runs are the trajectories drawn
+            # first passage in the finite channel; where the trajectory test has the same target
+            # (square) its first runs are the trajectories drawn
             n = int(cfg.first_passage_runs)
             env = make_env_for(e, st, n, world=world, seed_offset=20 + wi)
-            td = start_state(env, start, goal.to(env.device))
+            td = start_state(env, start, fp_goal.to(env.device))
             r = rollout(env, e.make(env), td, steps_for(cfg.first_passage_max), stop_on_arrival=True,
                         desc=f"first passage {e.label} {world}", progress=st.progress)
             fa = r["first_arrival"]
@@ -446,6 +451,13 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
                 median=float(fa[~torch.isnan(fa)].median()) if (~torch.isnan(fa)).any() else None,
                 max_tau=float(cfg.first_passage_max))
             fp_rows += [[e.label, world, i, _f(x)] for i, x in enumerate(fa)]
+            if tuple(goal[0].tolist()) != FIRST_PASSAGE_GOAL:  # cross: the trajectory test runs to (14,115)
+                k = int(cfg.show)
+                tenv = make_env_for(e, st, k, world=world, seed_offset=50 + wi)
+                r = rollout(tenv, e.make(tenv), start_state(tenv, start, goal.to(tenv.device)),
+                            steps_for(cfg.first_passage_max), stop_on_arrival=True,
+                            desc=f"trajectories {e.label} {world}", progress=st.progress)
+                fa = r["first_arrival"]
             per_world[world] = (env.obstacle_map.cpu(), _truncate_at_arrival(r["poses"][:, : int(cfg.show)],
                                                                               fa[: int(cfg.show)], r["times"]), goal)
             hists.append((e.label, world, fa))

@@ -30,7 +30,7 @@ localization:           # Fig. 4c
 channels:               # Fig. 5
   worlds: [square_channel, cross_channel]
   start: [14.0, 5.0, 0.0]
-  first_passage_runs: 1000      # (14,5,0) -> (14,105) square / (14,115) cross, finite channels
+  first_passage_runs: 1000      # (14,5,0) -> (14,105) in both finite channels (trajectories: -> (14,115) in the cross one)
   first_passage_max: 300.0      # runs still travelling at this time count as not arrived
   transport_runs: 100           # unbounded (periodic) channel
   transport_duration: 50.0
