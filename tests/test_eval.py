@@ -307,3 +307,22 @@ def test_channel_first_passage_runs_the_same_100a_course_in_both_channels(tmp_pa
     assert not any(w == "square_channel" and g != (14.0, 105.0) for w, _, g in finite)
     rows = (tmp_path / "channels" / "first_passage.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 6
+
+
+def test_arrival_summary_accounts_for_runs_that_never_arrived():
+    """The arrivals' mean alone favours a policy that fails more often: the summary also gives the
+    mean with the never-arrived counted at the cap (a lower bound) and the median over all runs."""
+    from mmtorchrl.eval.stats import arrival_summary
+    from mmtorchrl.eval.table import rows
+
+    nan = float("nan")
+    s = arrival_summary(torch.tensor([1.0, 2.0, 3.0, nan]), cap=10.0, unit="tau")
+    assert s["n"] == 3 and s["missing"] == 1 and s["mean"] == pytest.approx(2.0)
+    assert s["mean_capped"] == pytest.approx((1 + 2 + 3 + 10) / 4) and s["cap"] == 10.0
+    assert s["median_all"] == pytest.approx(2.5) and s["median"] == pytest.approx(2.0)
+    assert s["arrived"]["mean"] == pytest.approx(0.75)
+    assert arrival_summary(torch.tensor([1.0, nan, nan]), cap=5.0)["median_all"] is None  # most never arrived
+    every = arrival_summary(torch.tensor([1.0, 3.0]), cap=5.0)
+    assert every["mean_capped"] == pytest.approx(every["mean"]) and every["median_all"] == pytest.approx(2.0)
+    (row,) = rows({"figures": {"fig3_first_arrival_noise": {"translator": s}}})
+    assert row[2] == "3 (1 never)" and "all runs (never = 10): mean ≥ 4.00, median 2.50" in row[4]

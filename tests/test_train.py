@@ -902,3 +902,36 @@ def test_ou_exploration_is_per_env_reset_at_is_init_annealed_and_clipped(tmp_pat
     tr = Trainer(_cfg("agent.noise.anneal_frames=512", "train.logger.tensorboard=false"), run_dir=tmp_path)
     tr.run()  # 256 frames collected: the scale is halfway from 1.0 to 0.1
     assert float(tr.ou.eps) == pytest.approx(1.0 - 0.9 * 256 / 512, abs=1e-5)
+
+
+@pytest.mark.parametrize("agent", ["ddpg", "td3"])
+def test_target_networks_follow_the_online_batchnorm_statistics(agent):
+    """encoder=cnn has BatchNorm: torchrl's SoftUpdate copies its running statistics once and then
+    drops them (they need no gradient), so the targets normalised with mean 0 / var 1 for the whole
+    run. The trainer's updater copies them from the online networks at every update."""
+    from mmtorchrl.agents.factories import make_actor_critic, make_loss, make_net_config
+    from mmtorchrl.factories import make_env
+
+    cfg = _cfg(f"agent={agent}", "world=square_channel", "agent.encoder=cnn")
+    env = make_env(cfg)
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(make_net_config(cfg, env), "cpu")
+    loss, updater = make_loss(cfg, actor, critic, env.action_spec)
+    updater.step()
+    state = loss.state_dict()
+    stats = [(k, k.replace("target_", "", 1)) for k in state
+             if k.startswith("target_") and "running_" in k and k.replace("target_", "", 1) in state]
+    assert len(stats) >= 8  # two BatchNorm layers x mean/var in the actor and each critic
+    params = [(k, k.replace("target_", "", 1)) for k in state if k.startswith("target_") and "weight" in k
+              and k.replace("target_", "", 1) in state]
+    for step in range(3):
+        with torch.no_grad():
+            for _, src in stats + params:
+                state[src].add_(0.5 + step)  # what the online networks' updates do to them
+        before = {k: loss.state_dict()[k].clone() for k, _ in params}
+        updater.step()
+        after = loss.state_dict()
+        for k, src in stats:
+            assert torch.equal(after[k], after[src]), k  # copied
+        for k, src in params:  # parameters still interpolated, not copied
+            assert torch.allclose(after[k], before[k] + 0.01 * (after[src] - before[k]), atol=1e-6), k

@@ -197,9 +197,16 @@ class ForeachSoftUpdate(SoftUpdate):
     """torchrl's `SoftUpdate` (target <- target + tau (source - target), `lerp_`) done by one
     `torch._foreach_lerp_` over all parameters instead of torchrl's Python loop over a TensorDict of
     them: bit-identical targets (tests/test_train.py), about 1 ms less per update for the 256-256
-    MLP on this CPU. The Parameter objects are cached (their `.data` may move with `.to()`)."""
+    MLP on this CPU. The Parameter objects are cached (their `.data` may move with `.to()`).
+
+    Buffers (the `cnn` encoder's BatchNorm running mean and variance): torchrl's updater copies them
+    once at its first step and then leaves them out (it keeps only entries whose source requires a
+    gradient), so the target networks normalised with their initial statistics for the whole run.
+    Here they are copied from the online networks at every update, as Stable-Baselines3 does
+    (a hard copy: interpolating running statistics has no meaning)."""
 
     _pairs = None
+    _buffers = ((), ())
 
     def step(self) -> None:
         if not self.initialized or self._pairs is None:
@@ -207,10 +214,29 @@ class ForeachSoftUpdate(SoftUpdate):
             keys = list(self._sources.keys(True, True))
             self._pairs = ([self._targets.get(("target_" + k[0], *k[1:])) for k in keys],
                            [self._sources.get(k) for k in keys])
+            self._buffers = self._buffer_pairs()
+            self._copy_buffers()
             return
         targets, sources = self._pairs
         with torch.no_grad():
             torch._foreach_lerp_(targets, sources, 1.0 - self.eps)
+        self._copy_buffers()
+
+    def _buffer_pairs(self):
+        targets, sources = [], []
+        for name in self._source_names:
+            online, target = getattr(self.loss_module, name), getattr(self.loss_module, "target_" + name)
+            params = set(self._sources.get(name).keys(True, True)) if name in self._sources.keys() else set()
+            for k in online.keys(True, True):
+                if k not in params:
+                    targets.append(target.get(k))
+                    sources.append(online.get(k))
+        return targets, sources
+
+    def _copy_buffers(self):
+        with torch.no_grad():
+            for t, src in zip(*self._buffers):
+                t.copy_(src)
 
 
 def make_loss(cfg, actor, critic, action_spec):

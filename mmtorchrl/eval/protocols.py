@@ -24,7 +24,7 @@ from ..config_rules import check_given
 from ..physics.motors import ACTION_NAMES, DEFAULT_R, ConfigError, mirror_action
 from . import figures
 from .baselines import make_baseline, parse_baseline
-from .stats import proportion, summary
+from .stats import arrival_summary, proportion, summary
 
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories (SPEC)
@@ -331,7 +331,8 @@ def local(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             r = rollout(env, e.make(env), td, dsteps, desc=f"distance {e.label}", progress=st.progress)
             dist = (r["poses"][:, :, :2] - ahead).norm(dim=-1)  # (T, n)
             key = "noise" if noise else "no_noise"
-            res.setdefault(f"fig3_first_arrival_{key}", {})[e.label] = summary(r["first_arrival"], unit="tau")
+            res.setdefault(f"fig3_first_arrival_{key}", {})[e.label] = arrival_summary(
+                r["first_arrival"], dsteps * env.params.t_c, unit="tau")
             ss = dist[r["times"] >= t_ss]
             res.setdefault(f"fig3_steady_distance_{key}", {})[e.label] = summary(ss.mean(0), unit="a",
                                                                                   from_tau=t_ss)
@@ -446,10 +447,8 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             r = rollout(env, e.make(env), td, steps_for(cfg.first_passage_max), stop_on_arrival=True,
                         desc=f"first passage {e.label} {world}", progress=st.progress)
             fa = r["first_arrival"]
-            res.setdefault(f"fig5f_first_passage_{world}", {})[e.label] = summary(
-                fa, unit="tau", arrived=proportion(int((~torch.isnan(fa)).sum()), n),
-                median=float(fa[~torch.isnan(fa)].median()) if (~torch.isnan(fa)).any() else None,
-                max_tau=float(cfg.first_passage_max))
+            res.setdefault(f"fig5f_first_passage_{world}", {})[e.label] = arrival_summary(
+                fa, float(cfg.first_passage_max), unit="tau", max_tau=float(cfg.first_passage_max))
             fp_rows += [[e.label, world, i, _f(x)] for i, x in enumerate(fa)]
             if tuple(goal[0].tolist()) != FIRST_PASSAGE_GOAL:  # cross: the trajectory test runs to (14,115)
                 k = int(cfg.show)
@@ -519,10 +518,9 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             window = float(cfg.get("window", 1.0))  # "in_window": arrived within [T_c, T_c + window]
             in_window = int(((fa[ok] >= T_c - 1e-6) & (fa[ok] <= T_c + window + 1e-6)).sum())
             label = f"{e.label} {name}"
-            res.setdefault("fig6d_arrival_time", {})[label] = summary(
-                fa, unit="tau", T_c=T_c, early=proportion(early, n), arrived=proportion(int(ok.sum()), n),
-                on_time=proportion(int(ok.sum()) - early, n), in_window=proportion(in_window, n, window=window),
-                median=float(fa[ok].median()) if ok.any() else None)
+            res.setdefault("fig6d_arrival_time", {})[label] = arrival_summary(
+                fa, steps * env.params.t_c, unit="tau", T_c=T_c, early=proportion(early, n),
+                on_time=proportion(int(ok.sum()) - early, n), in_window=proportion(in_window, n, window=window))
             rows += [[e.label, name, i, _f(x)] for i, x in enumerate(fa)]
             hists.append((e.label, name, fa))
             if name == "constrained":

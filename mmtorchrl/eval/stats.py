@@ -41,6 +41,24 @@ def summary(x, **extra) -> dict:
     return out
 
 
+def arrival_summary(first_arrival, cap: float, **extra) -> dict:
+    """summary() of first-arrival times (NaN = never arrived within `cap`): mean and CI of the runs
+    that arrived, as before, plus what the runs that never arrived do to it:
+    arrived: the fraction that arrived (Wilson CI); median: of the arrivals; median_all: over all
+    runs with the never-arrived at +inf (None when half or more never arrived), the unbiased
+    median; mean_capped: over all runs with the never-arrived counted at `cap`, a lower bound of
+    the true mean (= mean when every run arrived). The arrivals' mean alone favours a policy that
+    fails more often."""
+    a = _np(first_arrival)
+    ok = np.isfinite(a)
+    n = int(a.size)
+    everyone = np.where(ok, a, np.inf)
+    median_all = float(np.median(everyone)) if n and np.isfinite(np.median(everyone)) else None
+    mean_capped = float(np.where(ok, a, float(cap)).mean()) if n else None
+    return summary(a, arrived=proportion(int(ok.sum()), n), median=float(np.median(a[ok])) if ok.any() else None,
+                   median_all=median_all, mean_capped=mean_capped, cap=float(cap), **extra)
+
+
 def proportion(successes: int, n: int, **extra) -> dict:
     """Fraction with a 95% Wilson score interval."""
     if n == 0:

@@ -5,7 +5,9 @@
     python -m mmtorchrl.eval.table outputs/evaluate/<run> --period   # + channels: tau per column of a period
 
 One row per figure and policy: n (and how many runs never arrived), mean [95% CI] and, where the
-figure has them, its extras (lambda of Fig. 4c, early / on-time / arrived fractions of Fig. 6d).
+figure has them, its extras (lambda of Fig. 4c, early / on-time / arrived fractions of Fig. 6d; for
+first arrivals with runs that never arrived, the mean over all runs with those counted at the cap,
+a lower bound, and the median over all runs).
 docs/RESULTS.md is built from this output.
 """
 from __future__ import annotations
@@ -47,6 +49,9 @@ def rows(results: dict) -> list[list[str]]:
                         extras.append(f"{k} {_interval(s[k], 1, 100.0)}%")
                 if "median" in s and s["median"] is not None:
                     extras.append(f"median {s['median']:.2f}")
+                if s.get("missing") and s.get("mean_capped") is not None:  # first arrivals with runs that never arrived
+                    all_runs = "–" if s.get("median_all") is None else f"{s['median_all']:.2f}"
+                    extras.append(f"all runs (never = {s['cap']:g}): mean ≥ {s['mean_capped']:.2f}, median {all_runs}")
                 n = f"{s['n']}" + (f" ({s['missing']} never)" if s.get("missing") else "")
                 unit = s.get("unit", "")
                 out.append([fig, label, n, f"{_interval(s)} {unit}".strip(), ", ".join(extras)])
