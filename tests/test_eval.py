@@ -299,8 +299,17 @@ def test_channel_first_passage_runs_the_same_100a_course_in_both_channels(tmp_pa
         return real(env, start, goal)
 
     monkeypatch.setattr(protocols, "start_state", recording)
+    histograms, draw = [], protocols.figures.first_passage
+
+    def first_passage_figure(hists, *a, **kw):
+        histograms.extend(hists)
+        return draw(hists, *a, **kw)
+
+    monkeypatch.setattr(protocols.figures, "first_passage", first_passage_figure)
     evaluate(_cfg("experiment=channels", "policies=[baseline@full_control]", "evaluate.channels.first_passage_runs=6",
                   "evaluate.channels.show=2"), str(tmp_path))
+    assert sorted(w for _, w, _ in histograms) == ["cross_channel", "square_channel"]
+    assert all(len(fa) == 6 for _, _, fa in histograms)  # the first-passage runs, not the trajectory runs
     finite = [(w, n, g) for w, periodic, n, g in seen if not periodic]
     assert ("square_channel", 6, (14.0, 105.0)) in finite and ("cross_channel", 6, (14.0, 105.0)) in finite
     assert ("cross_channel", 2, (14.0, 115.0)) in finite  # the cross channel's trajectory runs

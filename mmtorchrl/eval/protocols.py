@@ -450,16 +450,17 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             res.setdefault(f"fig5f_first_passage_{world}", {})[e.label] = arrival_summary(
                 fa, float(cfg.first_passage_max), unit="tau", max_tau=float(cfg.first_passage_max))
             fp_rows += [[e.label, world, i, _f(x)] for i, x in enumerate(fa)]
+            hists.append((e.label, world, fa))
+            shown = r
             if tuple(goal[0].tolist()) != FIRST_PASSAGE_GOAL:  # cross: the trajectory test runs to (14,115)
                 k = int(cfg.show)
                 tenv = make_env_for(e, st, k, world=world, seed_offset=50 + wi)
-                r = rollout(tenv, e.make(tenv), start_state(tenv, start, goal.to(tenv.device)),
-                            steps_for(cfg.first_passage_max), stop_on_arrival=True,
-                            desc=f"trajectories {e.label} {world}", progress=st.progress)
-                fa = r["first_arrival"]
-            per_world[world] = (env.obstacle_map.cpu(), _truncate_at_arrival(r["poses"][:, : int(cfg.show)],
-                                                                              fa[: int(cfg.show)], r["times"]), goal)
-            hists.append((e.label, world, fa))
+                shown = rollout(tenv, e.make(tenv), start_state(tenv, start, goal.to(tenv.device)),
+                                steps_for(cfg.first_passage_max), stop_on_arrival=True,
+                                desc=f"trajectories {e.label} {world}", progress=st.progress)
+            k = int(cfg.show)
+            per_world[world] = (env.obstacle_map.cpu(), _truncate_at_arrival(
+                shown["poses"][:, :k], shown["first_arrival"][:k], shown["times"]), goal)
             # transport in the unbounded channel
             n = int(cfg.transport_runs)
             env = make_env_for(e, st, n, world=world, periodic=True, seed_offset=30 + wi)
