@@ -328,10 +328,11 @@ def test_arrival_summary_accounts_for_runs_that_never_arrived():
     s = arrival_summary(torch.tensor([1.0, 2.0, 3.0, nan]), cap=10.0, unit="tau")
     assert s["n"] == 3 and s["missing"] == 1 and s["mean"] == pytest.approx(2.0)
     assert s["mean_capped"] == pytest.approx((1 + 2 + 3 + 10) / 4) and s["cap"] == 10.0
-    assert s["median_all"] == pytest.approx(2.5) and s["median"] == pytest.approx(2.0)
+    assert s["median_all"] == pytest.approx(2.0) and s["median"] == pytest.approx(2.0)  # lower medians (torch's)
     assert s["arrived"]["mean"] == pytest.approx(0.75)
     assert arrival_summary(torch.tensor([1.0, nan, nan]), cap=5.0)["median_all"] is None  # most never arrived
     every = arrival_summary(torch.tensor([1.0, 3.0]), cap=5.0)
-    assert every["mean_capped"] == pytest.approx(every["mean"]) and every["median_all"] == pytest.approx(2.0)
+    assert every["mean_capped"] == pytest.approx(every["mean"]) and every["median_all"] == pytest.approx(1.0)
+    assert every["median"] == float(torch.tensor([1.0, 3.0]).median())
     (row,) = rows({"figures": {"fig3_first_arrival_noise": {"translator": s}}})
-    assert row[2] == "3 (1 never)" and "all runs (never = 10): mean ≥ 4.00, median 2.50" in row[4]
+    assert row[2] == "3 (1 never)" and "all runs (never = 10): mean ≥ 4.00, median 2.00" in row[4]

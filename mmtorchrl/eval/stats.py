@@ -52,11 +52,18 @@ def arrival_summary(first_arrival, cap: float, **extra) -> dict:
     a = _np(first_arrival)
     ok = np.isfinite(a)
     n = int(a.size)
-    everyone = np.where(ok, a, np.inf)
-    median_all = float(np.median(everyone)) if n and np.isfinite(np.median(everyone)) else None
+    median_all = lower_median(np.where(ok, a, np.inf)) if n else None
     mean_capped = float(np.where(ok, a, float(cap)).mean()) if n else None
-    return summary(a, arrived=proportion(int(ok.sum()), n), median=float(np.median(a[ok])) if ok.any() else None,
-                   median_all=median_all, mean_capped=mean_capped, cap=float(cap), **extra)
+    return summary(a, arrived=proportion(int(ok.sum()), n), median=lower_median(a[ok]) if ok.any() else None,
+                   median_all=median_all if median_all is not None and math.isfinite(median_all) else None,
+                   mean_capped=mean_capped, cap=float(cap), **extra)
+
+
+def lower_median(x) -> float:
+    """The lower of the two middle values for an even count (torch.median's convention, which the
+    documented medians were computed with), the middle one for an odd count."""
+    a = np.sort(_np(x))
+    return float(a[(a.size - 1) // 2])
 
 
 def proportion(successes: int, n: int, **extra) -> dict:
