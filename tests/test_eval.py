@@ -336,3 +336,15 @@ def test_arrival_summary_accounts_for_runs_that_never_arrived():
     assert every["median"] == float(torch.tensor([1.0, 3.0]).median())
     (row,) = rows({"figures": {"fig3_first_arrival_noise": {"translator": s}}})
     assert row[2] == "3 (1 never)" and "all runs (never = 10): mean ≥ 4.00, median 2.00" in row[4]
+
+
+def test_fig4c_tensorboard_scalars_are_logged_at_1000_lambda(all_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out, _ = all_run
+    acc = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0})
+    acc.Reload()
+    tags = [t for t in acc.Tags()["scalars"] if t.startswith("eval/localization/fig4c_sigma_vs_lambda/")]
+    assert tags
+    for t in tags:
+        assert sorted(e.step for e in acc.Scalars(t)) == [0, 434]  # evaluate=tiny's lambdas 0 and 0.434

@@ -33,7 +33,9 @@ def _headline_scalars(writer, name, figs):
             items = s if isinstance(s, list) else [s]
             for k, item in enumerate(items):
                 if isinstance(item, dict) and item.get("mean") is not None:
-                    writer.add_scalar(f"eval/{name}/{fig}/{label}", item["mean"], k)
+                    # Fig. 4c: one item per lambda, logged at step 1000 lambda (an integer) so the x axis is lambda
+                    step = int(round(1000 * item["lam"])) if "lam" in item else k
+                    writer.add_scalar(f"eval/{name}/{fig}/{label}", item["mean"], step)
 
 
 def _given(node) -> dict:
