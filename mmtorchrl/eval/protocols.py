@@ -451,14 +451,12 @@ def channels(entries, cfg, st: Settings, out: str, writer=None) -> dict:
                 fa, float(cfg.first_passage_max), unit="tau", max_tau=float(cfg.first_passage_max))
             fp_rows += [[e.label, world, i, _f(x)] for i, x in enumerate(fa)]
             hists.append((e.label, world, fa))
-            shown = r
-            if tuple(goal[0].tolist()) != FIRST_PASSAGE_GOAL:  # cross: the trajectory test runs to (14,115)
-                k = int(cfg.show)
+            k, shown = int(cfg.show), r
+            if CHANNEL_GOALS[world] != FIRST_PASSAGE_GOAL:  # cross: the trajectory test runs to (14,115)
                 tenv = make_env_for(e, st, k, world=world, seed_offset=50 + wi)
                 shown = rollout(tenv, e.make(tenv), start_state(tenv, start, goal.to(tenv.device)),
                                 steps_for(cfg.first_passage_max), stop_on_arrival=True,
                                 desc=f"trajectories {e.label} {world}", progress=st.progress)
-            k = int(cfg.show)
             per_world[world] = (env.obstacle_map.cpu(), _truncate_at_arrival(
                 shown["poses"][:, :k], shown["first_arrival"][:k], shown["times"]), goal)
             # transport in the unbounded channel

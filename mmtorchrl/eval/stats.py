@@ -52,10 +52,10 @@ def arrival_summary(first_arrival, cap: float, **extra) -> dict:
     a = _np(first_arrival)
     ok = np.isfinite(a)
     n = int(a.size)
-    median_all = lower_median(np.where(ok, a, np.inf)) if n else None
+    median_all = lower_median(np.where(ok, a, np.inf)) if n else math.inf  # inf: half or more never arrived
     mean_capped = float(np.where(ok, a, float(cap)).mean()) if n else None
     return summary(a, arrived=proportion(int(ok.sum()), n), median=lower_median(a[ok]) if ok.any() else None,
-                   median_all=median_all if median_all is not None and math.isfinite(median_all) else None,
+                   median_all=median_all if math.isfinite(median_all) else None,
                    mean_capped=mean_capped, cap=float(cap), **extra)
 
 

@@ -94,21 +94,22 @@ def is_valid_position(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
     return omap.in_bounds(xy) & ~(occ & (d2 < lim)).any(-1)
 
 
-def crossed_pixel_centre(omap: ObstacleMap, cand: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+def crossed_pixel_centre(omap: ObstacleMap, cand: torch.Tensor, start: torch.Tensor, window=None) -> torch.Tensor:
     """(M,) bool: the candidate overlaps (centre distance < 2a) an obstacle pixel whose centre it has
     passed, seen from the substep's start: (cand - pixel) . (start - pixel) < 0. Projecting such a
     candidate out of its pixels would push it out on the far side of the wall (tunnelling), so its
     translation is rejected. A motor sliding along a wall never meets this: its start and candidate
-    lie on the same side of every pixel it touches."""
-    occ, relx, rely = _window(omap, cand)
+    lie on the same side of every pixel it touches. `window`: `_window(omap, cand)` if already made."""
+    occ, relx, rely = _window(omap, cand) if window is None else window
     sx = relx + (start[:, 0] - cand[:, 0])[:, None]
     sy = rely + (start[:, 1] - cand[:, 1])[:, None]
     return (occ & (relx * relx + rely * rely < CONTACT * CONTACT) & (relx * sx + rely * sy < 0)).any(-1)
 
 
-def _project_out(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
-    for _ in range(_PROJECTION_ITERS):
-        occ, relx, rely = _window(omap, xy)
+def _project_out(omap: ObstacleMap, xy: torch.Tensor, window=None) -> torch.Tensor:
+    """`window`: `_window(omap, xy)` of the first iteration, if already made."""
+    for i in range(_PROJECTION_ITERS):
+        occ, relx, rely = window if i == 0 and window is not None else _window(omap, xy)
         d = torch.sqrt(relx * relx + rely * rely).clamp(min=1e-6)
         push = torch.where(occ & (d < CONTACT), (CONTACT - d) / d, torch.zeros_like(d))
         xy = xy + torch.stack([(push * relx).sum(-1), (push * rely).sum(-1)], -1)
@@ -129,8 +130,9 @@ def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: Obstac
         cand = xy + drift + prop[:, k]
         if sig > 0:
             cand = cand + sig * noise[:, k, :2]
-        crossed = crossed_pixel_centre(omap, cand, xy)
-        cand = _project_out(omap, cand)
+        window = _window(omap, cand)  # read by both: the crossing test and the first projection
+        crossed = crossed_pixel_centre(omap, cand, xy, window)
+        cand = _project_out(omap, cand, window)
         ok = is_valid_position(omap, cand) & ~crossed
         xy = torch.where(ok[:, None], cand, xy)
     return torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
