@@ -5,7 +5,8 @@
     python train.py world=square_channel motor=rotor motor.R=5
     python train.py task=timed_arrival
     python train.py -m motor=rotor motor.R=1,3,5 env.lam=0.194,0.434
-    python train.py resume=outputs/<run>/checkpoints/last.pt
+    python train.py resume=outputs/<run>/<time>             # continue a run as it was launched
+    python train.py resume=outputs/<run>/<time> collector.total_frames=600000   # ... and extend it
 
 The run dir (TensorBoard in tb/, checkpoints/last.pt and best.pt) is outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time>.
 """
@@ -17,13 +18,18 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
 from mmtorchrl.agents.trainer import train
-from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors
+from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors, resume_argv
+
+
+def launch_overrides() -> list[str]:
+    """This launch's overrides, saved in the run's checkpoints (Hydra's own settings left out)."""
+    return [o for o in HydraConfig.get().overrides.task if not o.lstrip("+~").startswith(("resume=", "hydra.", "hydra/"))]
 
 
 @hydra.main(config_path="conf", config_name="config", version_base=None)
 @one_line_errors
 def main(cfg):
-    summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir)
+    summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir, overrides=launch_overrides())
     keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
     print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
     if summary.get("stop_signal"):  # stopped by Ctrl-C / SIGTERM with last.pt saved: exit as that signal would
@@ -36,4 +42,5 @@ def main(cfg):
 if __name__ == "__main__":
     check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
     check_run_dir()  # before Hydra writes .hydra/ into a run dir that is not ours
+    sys.argv[1:] = one_line_errors(resume_argv)(sys.argv[1:])  # resume=<run>: the run's own overrides, then these
     main()

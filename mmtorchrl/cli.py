@@ -202,3 +202,65 @@ def one_line_main(main, argv=None):
     except HydraException as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _launch_keys(parsed) -> tuple:
+    return parsed.key_or_group, parsed.package
+
+
+def _saved_overrides(path) -> tuple[list[str], "Path | None"]:
+    """The overrides a run was launched with, from its checkpoint (or, for a checkpoint that does not
+    hold them, its run dir's .hydra/overrides.yaml), and the run dir the checkpoint belongs to."""
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from .agents.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(path, mmap=True)
+    source = Path(ck["path"]).resolve()
+    run_dir = source.parent.parent if source.parent.name == "checkpoints" else None
+    saved = ck.get("overrides")
+    if saved is None and run_dir is not None:
+        try:
+            saved = [str(o) for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")]
+        except (OSError, ValueError):
+            saved = []
+    keep = [str(o) for o in saved or [] if not str(o).lstrip("+~").startswith(("resume=", "hydra.", "hydra/"))]
+    return keep, run_dir
+
+
+def resume_argv(argv: list[str]) -> list[str]:
+    """The command line of `train.py resume=<run dir or checkpoint> [overrides]` as the run was
+    launched: the overrides saved with the run first, then this command's, which replace a saved one
+    of the same key (`collector.total_frames=...` extends a run); the run continues in its own dir
+    (hydra.run.dir, without a second .hydra/ record). A command line without resume= is returned as
+    it is. A missing, corrupt or unsafe checkpoint is a one-line ConfigError."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    parser = OverridesParser.create()
+    try:
+        given = [(a, parser.parse_overrides([a])[0]) for a in argv if "=" in a and not a.startswith("-")]
+    except HydraException:
+        return argv  # check_overrides has said what is wrong with it
+    resume = [o.value() for _, o in given if o.key_or_group == "resume" and not o.is_delete()]
+    if not resume or resume[-1] in (None, "") or any(a in ("-m", "--multirun") for a in argv):
+        return argv
+    saved, run_dir = _saved_overrides(resume[-1])
+    mine = {_launch_keys(o): a for a, o in given}
+    merged = []
+    for a in saved:
+        try:
+            o = parser.parse_overrides([a])[0]
+        except HydraException:
+            continue
+        if _launch_keys(o) not in mine:
+            merged.append(a)
+        elif a.startswith("+") and not mine[_launch_keys(o)].startswith("+"):  # a key the run added to the config
+            mine[_launch_keys(o)] = "++" + mine[_launch_keys(o)].lstrip("+")
+    flags = [a for a in argv if not ("=" in a and not a.startswith("-"))]
+    merged += [mine[_launch_keys(o)] for _, o in given]
+    if run_dir is not None and ("hydra.run.dir", None) not in mine:
+        merged += [f"hydra.run.dir={run_dir}", "hydra.output_subdir=null"]
+    return flags + merged

@@ -170,9 +170,10 @@ def test_cli_kill_midway_and_resume(tmp_path):
     assert load_checkpoint(last)["frames"] == frames + 256
 
 
-def test_cli_sigterm_saves_exits_143_and_names_the_full_resume_command(tmp_path):
+def test_cli_sigterm_saves_exits_143_and_names_the_resume_command(tmp_path):
     """SIGTERM (a cluster's pre-emption notice): last.pt saved, exit status 128 + 15 (a scheduler sees
-    a stopped run, not a finished one), and the hint repeats the run's own overrides, which resume needs."""
+    a stopped run, not a finished one), and the hint is `resume=<run dir>`: the checkpoint holds the
+    run's own overrides."""
     run = tmp_path / "run"
     p = _cli(TINY + ["motor=rotor", "collector.total_frames=100000", "train.eval.every_frames=0", f"hydra.run.dir={run}"])
     last = run / "checkpoints" / "last.pt"
@@ -185,7 +186,8 @@ def test_cli_sigterm_saves_exits_143_and_names_the_full_resume_command(tmp_path)
     assert p.returncode == 128 + signal.SIGTERM, out[-3000:]
     hint = [line for line in out.splitlines() if line.startswith("stopped at")]
     assert len(hint) == 1 and "continue with python train.py " in hint[0], out[-3000:]
-    assert "motor=rotor" in hint[0] and "env.num_envs=8" in hint[0] and hint[0].endswith(f"resume={run}")
+    assert hint[0].endswith(f"continue with python train.py resume={run}")
+    assert {"motor=rotor", "env.num_envs=8"} <= set(load_checkpoint(last)["overrides"])
     assert "best_eval_success=-1" not in out
     assert load_checkpoint(last)["meta"]["motor"] == "rotor"
 
@@ -725,21 +727,19 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
 
 
 def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue(tmp_path):
-    """A resume whose config builds other networks (agent.mlp_hidden) or another loss (agent=td3) was a
-    shape error deep inside tensordict; a resume without the run's overrides names them."""
+    """A resume whose config builds other networks (agent.mlp_hidden) or another loss (agent=td3), or
+    another motor, R, lambda or sensor, is one line saying that resume= alone continues the run."""
     from mmtorchrl import ConfigError
     from mmtorchrl.agents.trainer import Trainer
 
     run = tmp_path / "run"
     train(_cfg("motor=rotor", "motor.R=3", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run)
-    (run / ".hydra").mkdir()
-    (run / ".hydra" / "overrides.yaml").write_text("- motor=rotor\n- motor.R=3\n- hydra.run.dir=somewhere\n")
     ck = run / "checkpoints" / "last.pt"
     cases = [(["motor=rotor", "motor.R=3", "agent.mlp_hidden=[16]"],
               "agent.mlp_hidden=[32, 32], config has agent.mlp_hidden=[16]"),
              (["motor=rotor", "motor.R=3", "agent=td3"], "agent.loss='ddpg', config has agent.loss='td3'"),
-             ([], f"motor='rotor', config has motor='full_control'; continue it with: "
-                  f"python train.py motor=rotor motor.R=3 resume={ck}"),
+             ([], f"motor='rotor', config has motor='full_control'; `python train.py "
+                  f"resume={ck}` continues it with its own settings"),
              (["motor=rotor", "motor.R=5"], "motor.R=3.0, config has motor.R=5.0"),  # the run dir's name says R3
              (["motor=rotor", "motor.R=3", "env.lam=0.5"], "env.lam=0.18"),
              (["motor=rotor", "motor.R=3", "env.sensor_size=12"], "env.sensor_size=30, config has env.sensor_size=12")]

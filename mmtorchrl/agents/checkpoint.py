@@ -1,8 +1,16 @@
-"""Checkpoints (atomic: temporary file, then os.replace) and `load_policy` / `list_pretrained`."""
+"""Checkpoints and `load_policy` / `list_pretrained`.
+
+A checkpoint is a dict of tensors and plain Python values (numbers, strings, lists, dicts), written
+atomically (temporary file, fsync, then os.replace) and read with `torch.load(weights_only=True)`:
+loading a file never runs code from it. State that torch would otherwise pickle as objects (numpy's
+generator state, TorchRL's segment trees of prioritized replay) is stored as tensors and rebuilt on load.
+"""
 from __future__ import annotations
 
 import os
+import pickle
 import random
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -16,31 +24,125 @@ from .networks import Actor, NetConfig
 FORMAT = "mmtorchrl-checkpoint-1"
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
 
+# numpy arrays, as older checkpoints stored numpy's generator state: rebuilt by the restricted unpickler
+# from data only (an object array's items go through the same restricted unpickler)
+_NUMPY_ARRAY_GLOBALS = [np._core.multiarray._reconstruct, np.ndarray, np.dtype, np.dtypes.UInt32DType]
+# what older training checkpoints pickled as objects: their replay buffer's segment trees
+_LEGACY_GLOBALS = ("torchrl._torchrl.",)
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp{os.getpid()}")
+
+
+def remove_stale_temporaries(folder) -> list:
+    """Delete the temporary files of interrupted checkpoint writes (`.<name>.tmp<pid>`, left by a
+    process killed while writing) in `folder`, except this process's own; returns what went."""
+    gone = []
+    for f in Path(folder).glob(".*.pt.tmp*"):
+        if f.name.endswith(f".tmp{os.getpid()}"):
+            continue
+        f.unlink(missing_ok=True)
+        gone.append(f)
+    return gone
+
 
 def save_checkpoint(path, payload: dict):
-    """torch.save to `path` atomically: a reader never sees a half-written file."""
+    """torch.save to `path` atomically: a reader (or a process killed meanwhile) never sees a
+    half-written file, and the file that was there stays intact when writing fails. A failure
+    (a full disk, an unwritable folder) is a one-line ConfigError."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = _tmp_name(path)
     try:
-        torch.save({"format": FORMAT, **payload}, tmp)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(path.parent)
+        with open(tmp, "wb") as f:
+            torch.save({"format": FORMAT, **payload}, f)
+            f.flush()
+            os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:  # nothing half-written left behind (a full disk, a path that cannot be opened)
-        tmp.unlink(missing_ok=True)
+        _fsync_dir(path.parent)
+    except OSError as e:
+        _discard(tmp)
+        raise ConfigError(f"checkpoint: cannot write {str(path)!r} ({e.strerror or type(e).__name__}); "
+                          f"the checkpoint that was there is unchanged") from None
+    except BaseException:  # nothing half-written left behind
+        _discard(tmp)
         raise
 
 
-def load_checkpoint(path, map_location="cpu") -> dict:
-    """The checkpoint dict; a missing, corrupt or foreign file raises a one-line ConfigError."""
+def _discard(tmp: Path):
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:  # its folder is not there, or not a folder: nothing was written
+        pass
+
+
+def _fsync_dir(folder: Path):
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _resolve(path) -> Path:
     path = Path(path)
     if path.is_dir():
         path = path / "checkpoints" / "last.pt" if (path / "checkpoints").is_dir() else path / "last.pt"
     if not path.is_file():
         raise ConfigError(f"checkpoint: no such file {str(path)!r}")
+    return path
+
+
+def _unsafe_globals(path: Path) -> list:
+    """The globals a pickle in `path` would import (read without unpickling), or [] if unreadable."""
     try:
-        ckpt = torch.load(path, map_location=map_location, weights_only=False)
-    except Exception as e:  # noqa: BLE001 - any unpickling failure means a corrupt file
-        raise ConfigError(f"checkpoint: {str(path)!r} is corrupt or not a torch file ({type(e).__name__})") from None
+        return list(torch.serialization.get_unsafe_globals_in_checkpoint(str(path)))
+    except Exception:  # noqa: BLE001 - not a zip checkpoint: the caller reports it as corrupt
+        return []
+
+
+def _refusal(path: Path, error: Exception) -> ConfigError:
+    """The one-line refusal of a file that cannot be read as tensors and plain values."""
+    names = [g for g in _unsafe_globals(path) if g not in {f"{o.__module__}.{o.__qualname__}" for o in
+                                                           _NUMPY_ARRAY_GLOBALS}]
+    if names and all(n.startswith(_LEGACY_GLOBALS) for n in names):
+        return ConfigError(f"checkpoint: {str(path)!r} stores its replay buffer as pickled TorchRL objects, "
+                           f"which mmtorchrl does not unpickle; if you trust the file, convert it once with "
+                           f"`python -m mmtorchrl.convert {path} --trust`")
+    if names:
+        return ConfigError(f"checkpoint: {str(path)!r} refused: loading it would unpickle {', '.join(names[:3])}"
+                           f"{', ...' if len(names) > 3 else ''}; mmtorchrl loads only tensors and plain values "
+                           f"(nothing from the file is run)")
+    return ConfigError(f"checkpoint: {str(path)!r} is empty, truncated or not a torch file ({type(error).__name__})")
+
+
+def read_checkpoint(path, map_location="cpu", mmap: bool = False) -> dict:
+    """torch.load(weights_only=True) of a checkpoint file, whatever it holds; a file that is missing,
+    corrupt or would need unpickling of anything but tensors and plain values raises one ConfigError."""
+    path = _resolve(path)
+    try:
+        with torch.serialization.safe_globals(_NUMPY_ARRAY_GLOBALS):
+            return torch.load(path, map_location=map_location, weights_only=True, mmap=mmap)
+    except pickle.UnpicklingError as e:
+        raise _refusal(path, e) from None
+    except (RuntimeError, EOFError, ValueError, OSError, zipfile.BadZipFile, KeyError, AttributeError,
+            IndexError, TypeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"checkpoint: {str(path)!r} is empty, truncated or not a torch file "
+                          f"({type(e).__name__})") from None
+
+
+def load_checkpoint(path, map_location="cpu", mmap: bool = False) -> dict:
+    """The checkpoint dict; a missing, corrupt, foreign or unsafe file raises a one-line ConfigError.
+    Loading never executes code from the file (`read_checkpoint`)."""
+    ckpt = read_checkpoint(path, map_location, mmap)
+    path = _resolve(path)
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise ConfigError(f"checkpoint: {str(path)!r} is not an mmtorchrl checkpoint (expected format {FORMAT})")
     ckpt["path"] = str(path)
@@ -48,7 +150,12 @@ def load_checkpoint(path, map_location="cpu") -> dict:
 
 
 def rng_state(env=None) -> dict:
-    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    """Every random stream training draws from, as tensors and plain values."""
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    state = {"torch": torch.get_rng_state(),
+             "numpy": {"kind": str(kind), "keys": torch.from_numpy(keys.astype(np.int64)), "pos": int(pos),
+                       "has_gauss": int(has_gauss), "cached_gaussian": float(cached)},
+             "python": random.getstate()}
     if torch.cuda.is_available():
         state["cuda"] = torch.cuda.get_rng_state_all()
     if env is not None:
@@ -58,12 +165,64 @@ def rng_state(env=None) -> dict:
 
 def set_rng_state(state: dict, env=None):
     torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])
-    random.setstate(state["python"])
+    npst = state["numpy"]
+    if isinstance(npst, dict):
+        np.random.set_state((npst["kind"], npst["keys"].numpy().astype(np.uint32), npst["pos"], npst["has_gauss"],
+                             npst["cached_gaussian"]))
+    else:  # an older checkpoint's numpy tuple
+        np.random.set_state(tuple(npst))
+    random.setstate(_as_tuples(state["python"]))
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
     if env is not None and "env" in state:
         env.rng.set_state(state["env"].to(env.rng.get_state().device))
+
+
+def _as_tuples(x):
+    return tuple(_as_tuples(v) for v in x) if isinstance(x, (list, tuple)) else x
+
+
+_TREES = ("_sum_tree", "_min_tree")
+
+
+def replay_state(replay) -> dict:
+    """`replay.state_dict()` with a prioritized sampler's segment trees as their leaf values (tensors)."""
+    state = replay.state_dict()
+    sampler = state.get("_sampler")
+    if isinstance(sampler, dict) and all(k in sampler for k in _TREES):
+        n = replay._sampler._max_capacity
+        sampler = dict(sampler)
+        for k in _TREES:
+            sampler[k] = getattr(replay._sampler, k)[torch.arange(n)].clone()
+        state["_sampler"] = sampler
+    return state
+
+
+def load_replay_state(replay, state: dict):
+    """Inverse of `replay_state`: the sampler's segment trees refilled with the stored leaves (every
+    inner node is a function of the leaves, so the trees are the saved ones exactly)."""
+    sampler = state.get("_sampler")
+    if not (isinstance(sampler, dict) and all(isinstance(sampler.get(k), torch.Tensor) for k in _TREES)):
+        replay.load_state_dict(state)
+        return
+    s = replay._sampler
+    leaves = {k: sampler[k] for k in _TREES}
+    replay.load_state_dict({**state, "_sampler": {**sampler, **{k: getattr(s, k) for k in _TREES}}})
+    idx = torch.arange(s._max_capacity)
+    if leaves["_sum_tree"].numel() < idx.numel():  # (a tree rounds its size up to a power of 2: more is fine)
+        raise ConfigError(f"resume: the checkpoint's replay holds {leaves['_sum_tree'].numel()} priorities, "
+                          f"replay.capacity is {s._max_capacity}; resume with the run's replay.capacity")
+    for k in _TREES:
+        getattr(s, k)[idx] = leaves[k][: idx.numel()]
+
+
+def finite_state(*modules) -> bool:
+    """Whether every parameter and buffer of `modules` is finite (no NaN / inf)."""
+    for m in modules:
+        for t in list(m.parameters()) + list(m.buffers()):
+            if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                return False
+    return True
 
 
 class Policy(TensorDictModule):

@@ -28,7 +28,8 @@ from ..envs.worlds import min_distance_or_threshold
 from ..factories import make_env
 from ..physics.motors import ConfigError
 from ..physics.obstacles import set_num_threads
-from .checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state, target_actor_weights
+from .checkpoint import (finite_state, load_checkpoint, load_replay_state, remove_stale_temporaries, replay_state,
+                         rng_state, save_checkpoint, set_rng_state, target_actor_weights)
 from .curriculum import DistanceCurriculum
 from .evaluation import FixedEvalSet, policy_map_figure
 from .factories import (
@@ -51,6 +52,13 @@ from .shaping import make_shaping
 
 # default curriculum decay in episodes: the paper's 5000 / 20000 (translator) scaled down 5x for CPU budgets
 CURRICULUM_T_D = {"full_control": 1000.0, "rotor": 1000.0, "translator": 4000.0}
+
+
+def _frames_of(path) -> str:
+    try:
+        return str(load_checkpoint(path, mmap=True)["frames"])
+    except ConfigError:
+        return "?"
 
 
 def seed_everything(seed: int):
@@ -93,29 +101,18 @@ def _same(a, b) -> bool:
 
 
 def _resume_command(ck: dict, path) -> str:
-    """'; continue it with: python train.py <the run's own overrides> resume=<path>' from the run dir's
-    .hydra/overrides.yaml (resume= takes the config from the command line, so the run's overrides
-    must be repeated), or '' when the run dir has none."""
-    run_dir = Path(ck.get("run_dir") or Path(str(ck["path"])).resolve().parent.parent)
-    command = resume_command(run_dir, path)
-    return f"; continue it with: {command}" if command else ""
+    """The hint after a refused resume: the checkpoint carries the run's own overrides."""
+    return f"; `python train.py resume={path}` continues it with its own settings"
 
 
-def resume_command(run_dir, path) -> str | None:
-    """'python train.py <the run's own overrides> resume=<path>' from run_dir/.hydra/overrides.yaml,
-    or None when the run dir has none."""
-    try:
-        overrides = OmegaConf.load(Path(run_dir) / ".hydra" / "overrides.yaml")
-    except (OSError, ValueError):
-        return None
-    keep = [str(o) for o in overrides if not str(o).lstrip("+~").startswith(("resume=", "hydra.", "hydra/"))]
-    return "python train.py " + " ".join(shlex.quote(o) for o in keep + [f"resume={path}"])
+class NonFiniteError(ConfigError):
+    """Training produced a NaN or infinite loss or parameter (e.g. a learning rate far too large)."""
 
 
 class Trainer:
     """Owns every training object; `run()` trains to cfg.collector.total_frames."""
 
-    def __init__(self, cfg, run_dir=None):
+    def __init__(self, cfg, run_dir=None, overrides=None):
         check_config(cfg, TRAIN_RULES)  # bad numbers fail here, in one line, before any work
         self.cfg = cfg
         t = cfg.train
@@ -124,7 +121,8 @@ class Trainer:
         seed = int(cfg.env.seed)
         seed_everything(seed)
         self.run_dir = Path(run_dir or ".").resolve()
-        self.launch_dir = self.run_dir  # where this launch started (Hydra's run folder); run_dir moves on resume
+        # the launch's command-line overrides, saved in every checkpoint: `resume=<run dir>` alone relaunches with them
+        self.overrides = [str(o) for o in overrides] if overrides is not None else None
         self.env = make_env(cfg)
         self.device = self.env.device
         self.train_env = make_train_env(self.env)
@@ -184,6 +182,8 @@ class Trainer:
                              else None)
         if cfg.get("resume"):
             self.load(cfg.resume)
+            if (self.run_dir / "checkpoints").is_dir():
+                remove_stale_temporaries(self.run_dir / "checkpoints")  # of a write that a kill interrupted
         elif (self.run_dir / "checkpoints" / "last.pt").exists():  # never overwrite another run's checkpoints
             raise ConfigError(reused_run_dir(self.run_dir))
         self.curriculum.advance(0, self.env)
@@ -199,14 +199,32 @@ class Trainer:
             "best_return": self.best_return, "best_actor": self.best_actor, "best_window": self.best_window,
             "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
+        if self.overrides is not None:
+            s["overrides"] = list(self.overrides)
         if with_replay:
-            s["replay"] = self.replay.state_dict()
+            s["replay"] = replay_state(self.replay)
             if self.bc_replay is not None:
-                s["bc_replay"] = self.bc_replay.state_dict()
+                s["bc_replay"] = replay_state(self.bc_replay)
         return s
 
     def save(self, name: str, with_replay: bool):
+        self.check_finite()  # a NaN checkpoint is never written, so the last good one stays
         save_checkpoint(self.run_dir / "checkpoints" / name, self.state(with_replay))
+
+    def check_finite(self, losses: dict | None = None):
+        """Stop the run with one line when a loss or a network weight is NaN or infinite; the last
+        checkpoint written (every one is checked before it is written) is the last good state."""
+        bad = {k: v for k, v in (losses or {}).items() if not math.isfinite(v)}
+        if not bad and finite_state(self.actor, self.critic, self.loss):
+            return
+        what = (", ".join(f"{k} {v}" for k, v in bad.items()) + f" in update {self.updates + 1}" if bad
+                else f"network weights after update {self.updates}")
+        last = self.run_dir / "checkpoints" / "last.pt"
+        kept = f"checkpoints/last.pt (frame {_frames_of(last)}) is the last good state" if last.exists() else \
+            "no checkpoint was written"
+        raise NonFiniteError(f"training: non-finite {what} (frame {self.frames}); stopped, "
+                             f"{kept}; lower agent.lr_actor={self.cfg.agent.lr_actor} / "
+                             f"agent.lr_critic={self.cfg.agent.lr_critic}")
 
     def load(self, path):
         ck = load_checkpoint(path, map_location=self.device)
@@ -230,10 +248,12 @@ class Trainer:
         for key, was, now in pairs:
             if was is not None and was != now:
                 raise ConfigError(f"resume: checkpoint trained {key}={was!r}, config has {key}={now!r}"
-                                  f"{_resume_command(ck, path) or '; resume with the run settings or start a new run'}")
+                                  f"{_resume_command(ck, path)}")
         self.loss.load_state_dict(ck["loss"])
-        self.opt_actor.load_state_dict(ck["opt_actor"])
-        self.opt_critic.load_state_dict(ck["opt_critic"])
+        for opt, lr in ((self.opt_actor, self.cfg.agent.lr_actor), (self.opt_critic, self.cfg.agent.lr_critic)):
+            opt.load_state_dict(ck["opt_actor" if opt is self.opt_actor else "opt_critic"])
+            for group in opt.param_groups:  # Adam's moments carry on; the learning rate is this config's
+                group["lr"] = float(lr)
         self.ou.load_state_dict(ck["ou"])
         self.curriculum.load_state_dict(ck["curriculum"])
         self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
@@ -242,11 +262,13 @@ class Trainer:
         self.best_actor = ck.get("best_actor", "online")
         self.best_window = ck.get("best_window", -1.0)
         if "replay" in ck:
-            self.replay.load_state_dict(ck["replay"])
+            load_replay_state(self.replay, ck["replay"])
         if "bc_replay" in ck and self.bc_replay is not None:
-            self.bc_replay.load_state_dict(ck["bc_replay"])
+            load_replay_state(self.bc_replay, ck["bc_replay"])
         set_rng_state(ck["rng"], self.env)
         self.resumed_from = ck["path"]
+        if self.overrides is None:
+            self.overrides = ck.get("overrides")
         source = Path(ck["path"]).resolve()
         if source.parent.name == "checkpoints":  # carry on in the run's own dir (TensorBoard, last.pt, best.pt)
             self.run_dir = source.parent.parent
@@ -283,6 +305,7 @@ class Trainer:
             bc = self._bc_loss(batch)
             if bc is not None:
                 total = total + self.bc_weight * bc
+        self.check_finite({"critic loss": float(value_loss.detach()), "actor loss": float(out["loss_actor"].detach())})
         total.backward()
         self.opt_critic.step()
         if actor_step:
@@ -420,6 +443,7 @@ class Trainer:
                 if len(self.replay) >= max(warmup, int(cfg.agent.batch_size)):
                     for _ in range(updates_per_batch):
                         logs.append(self.update())
+                    self.check_finite()  # before the actor collects or is evaluated
                 pretrain = {}
                 if is_demo and self.bc_pretrain and self.frames >= self.demo_frames:  # the last demonstration batch
                     pretrain = {"bc_pretrain_loss": self.pretrain_bc(self.bc_pretrain)}  # then evaluated (below)
@@ -480,11 +504,8 @@ class Trainer:
                     break
                 if self.interrupted:  # Ctrl-C / SIGTERM: stop at a batch boundary with everything saved
                     self.save("last.pt", with_replay=bool(t.checkpoint.save_replay))
-                    # this launch's overrides (a resume may have raised collector.total_frames), the run's dir
-                    how = (resume_command(self.launch_dir, self.run_dir)
-                           or f"resume={self.run_dir} (and this run's overrides)")
-                    print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with {how}",
-                          file=sys.stderr)
+                    print(f"\nstopped at {self.frames} frames; checkpoints/last.pt saved: continue with "
+                          f"python train.py resume={shlex.quote(str(self.run_dir))}", file=sys.stderr)
                     break
         finally:
             stream.close()  # puts the previous signal handlers back
@@ -582,9 +603,10 @@ class _stop_requests:
                 signal.signal(s, h)
 
 
-def train(cfg, run_dir=None) -> dict:
-    """Train from a composed config; returns a summary dict (frames, updates, eval success, run_dir)."""
-    tr = Trainer(cfg, run_dir)
+def train(cfg, run_dir=None, overrides=None) -> dict:
+    """Train from a composed config; returns a summary dict (frames, updates, eval success, run_dir).
+    `overrides`: the command line's overrides, saved in the checkpoints for `resume=<run dir>`."""
+    tr = Trainer(cfg, run_dir, overrides)
     out = tr.run()
     out["history"] = tr.history
     return out
