@@ -2,17 +2,48 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from statistics import NormalDist
 
 import numpy as np
 
-# two-sided 95% Student t quantiles for df = 1..30; beyond that the normal 1.96 (error < 2%)
-_T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
-        2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
-        2.045, 2.042]
+_Z975 = NormalDist().inv_cdf(0.975)  # 1.959964: the normal quantile that t95 tends to
 
 
+def _t_coverage(t: float, df: int) -> float:
+    """P(|T| < t) for Student's t with integer df (Abramowitz & Stegun 26.7.3-4: a finite sum in
+    cos(theta), theta = atan(t / sqrt(df)), exact up to rounding)."""
+    theta = math.atan(t / math.sqrt(df))
+    c2, s = math.cos(theta) ** 2, math.sin(theta)
+    odd = df % 2
+    term = math.cos(theta) if odd else 1.0
+    total = 0.0
+    for k in range(odd + 2, df + 1, 2):  # df - 1 (odd) or df / 2 (even) terms
+        total += term
+        term *= c2 * (k - 1) / k
+    return (2 / math.pi) * (theta + s * total) if odd else s * total
+
+
+@lru_cache(maxsize=None)
 def t95(df: int) -> float:
-    return _T95[df - 1] if 1 <= df <= len(_T95) else 1.96
+    """The two-sided 95% Student t quantile for df >= 1 degrees of freedom, within 1e-7 of the exact
+    one: for df <= 30 the root of the exact coverage by bisection; above, the Cornish-Fisher series
+    in 1/df to fourth order (A&S 26.7.5), whose error is largest at df = 31 (3e-8)."""
+    if not (isinstance(df, (int, np.integer)) and not isinstance(df, bool) and df >= 1):
+        raise ValueError(f"t95: df must be an integer >= 1, got {df!r}")
+    df = int(df)
+    if df <= 30:
+        lo, hi = _Z975, 13.0  # t95(1) = 12.706
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _t_coverage(mid, df) < 0.95 else (lo, mid)
+        return 0.5 * (lo + hi)
+    x = _Z975
+    g1 = (x ** 3 + x) / 4
+    g2 = (5 * x ** 5 + 16 * x ** 3 + 3 * x) / 96
+    g3 = (3 * x ** 7 + 19 * x ** 5 + 17 * x ** 3 - 15 * x) / 384
+    g4 = (79 * x ** 9 + 776 * x ** 7 + 1482 * x ** 5 - 1920 * x ** 3 - 945 * x) / 92160
+    return x + g1 / df + g2 / df ** 2 + g3 / df ** 3 + g4 / df ** 4
 
 
 def _np(x):
