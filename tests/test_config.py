@@ -4,6 +4,7 @@ import os
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from mmtorchrl import ConfigError, make_env
 from mmtorchrl.envs import MotorEnv
@@ -153,6 +154,31 @@ def test_experiments_cover_the_shipped_line_up():
     want |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
              "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
     assert want <= set(EXPERIMENTS)
+
+
+def _absent_keys(cfg, rules):
+    absent = object()
+    return [k for k in rules if OmegaConf.select(cfg, k, default=absent) is absent]
+
+
+@pytest.mark.parametrize("name", [None, *EXPERIMENTS])
+def test_every_training_rule_names_a_key_of_the_config(name):
+    """check_config skips a rule whose key the config lacks, so a misspelt or stale key would check
+    nothing: each TRAIN_RULES key is in the default config and in every recipe."""
+    from mmtorchrl.config_rules import TRAIN_RULES
+
+    absent = _absent_keys(_cfg(*([f"experiment={name}"] if name else [])), TRAIN_RULES)
+    assert not absent, f"TRAIN_RULES keys not in the config{f' of experiment={name}' if name else ''}: {absent}"
+
+
+@pytest.mark.parametrize("sizes", ["paper", "tiny"])
+def test_every_evaluation_rule_names_a_key_of_the_evaluate_config(sizes):
+    from mmtorchrl.config_rules import EVALUATE_RULES
+
+    with initialize_config_dir(config_dir=os.path.abspath(os.path.join(CONF, "eval")), version_base=None):
+        cfg = compose(config_name="evaluate", overrides=[f"evaluate={sizes}"])
+    absent = _absent_keys(cfg, EVALUATE_RULES)
+    assert not absent, f"EVALUATE_RULES keys not in conf/eval/evaluate.yaml with evaluate={sizes}: {absent}"
 
 
 @pytest.mark.parametrize("override,field,allowed", [
