@@ -15,8 +15,9 @@ import os
 import hydra
 from omegaconf import DictConfig
 
-from mmtorchrl.cli import check_overrides, one_line_errors
-from mmtorchrl.eval.report import evaluate
+from mmtorchrl.cli.common import one_line_errors
+from mmtorchrl.cli.overrides import check_overrides
+from mmtorchrl.eval.runner import evaluate
 
 
 @hydra.main(config_path="conf/eval", config_name="evaluate", version_base=None)

@@ -18,7 +18,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
 from mmtorchrl.agents.trainer import train
-from mmtorchrl.cli import check_overrides, check_run_dir, one_line_errors, resume_argv
+from mmtorchrl.cli.common import one_line_errors
+from mmtorchrl.cli.overrides import check_overrides, check_run_dir, resume_argv
 
 
 def launch_overrides() -> list[str]:

@@ -31,9 +31,9 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from mmtorchrl.cli import checked, one_line_main  # noqa: E402
+from mmtorchrl.cli.common import checked, one_line_main  # noqa: E402
 from mmtorchrl.envs import MotorEnv  # noqa: E402
-from mmtorchrl.physics.motors import ConfigError  # noqa: E402
+from mmtorchrl.errors import ConfigError  # noqa: E402
 from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))

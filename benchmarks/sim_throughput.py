@@ -18,7 +18,6 @@ and scaled by this run's numpy loop (10x and 2x it), since the speed of this sha
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -28,7 +27,7 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from mmtorchrl.cli import checked, one_line_main  # noqa: E402
+from mmtorchrl.cli.common import checked, one_line_main  # noqa: E402
 from mmtorchrl.envs import MotorEnv  # noqa: E402
 from mmtorchrl.physics import action_to_controls, draw_noise, reference_step, sensor_crop  # noqa: E402
 from mmtorchrl.physics.motors import make_motor_params  # noqa: E402

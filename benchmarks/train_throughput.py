@@ -27,8 +27,8 @@ from mmtorchrl.agents.factories import (
     make_train_env,
 )
 from mmtorchrl.agents.networks import NetConfig
+from mmtorchrl.cli.common import checked, one_line_main
 from mmtorchrl.envs import MotorEnv
-from mmtorchrl.cli import checked, one_line_main
 from mmtorchrl.physics.obstacles import set_num_threads
 
 CFG = OmegaConf.create({

@@ -33,7 +33,7 @@ from torchrl.objectives import SoftUpdate  # noqa: E402
 
 from mmtorchrl.agents.networks import Actor  # noqa: E402
 from mmtorchrl.agents.trainer import Trainer  # noqa: E402
-from mmtorchrl.cli import checked, one_line_main  # noqa: E402
+from mmtorchrl.cli.common import checked, one_line_main  # noqa: E402
 
 
 def ms_per_update(trainer, updates: int, repeats: int) -> float:

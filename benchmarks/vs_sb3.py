@@ -21,7 +21,7 @@ prioritized replay (mmtorchrl's default; SB3 has none), one learning rate for ac
 unless --sb3-preact, the actor's pre-activation penalty (agent.preact_l2; with the flag, PreactPenalty
 adds its gradient to SB3's actor loss, on SB3's pre-tanh outputs).
 
-Evaluation: the same FixedEvalSet (mmtorchrl.agents.evaluation: starts and targets drawn once from
+Evaluation: the same FixedEvalSet (mmtorchrl.agents.selection: starts and targets drawn once from
 train.eval.seed at up to the curriculum's final distance, its Brownian noise reseeded every time),
 the deterministic policy, success = arrival within max_steps. Each learner is evaluated every
 --eval-every frames; evaluation time is not counted in its wall-clock.
@@ -38,10 +38,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import os
 import sys
 import tempfile
-import multiprocessing
 import time
 import traceback
 
@@ -50,9 +50,10 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from mmtorchrl.cli import checked, one_line_main  # noqa: E402
-from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW, ConfigError  # noqa: E402
 from mmtorchrl.agents.runlog import first_reaching, reaches  # noqa: E402
+from mmtorchrl.cli.common import checked, one_line_main  # noqa: E402
+from mmtorchrl.errors import ConfigError  # noqa: E402
+from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW
 from mmtorchrl.physics.obstacles import set_num_threads  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -193,7 +194,7 @@ def compose_config(args):
     task = getattr(args, "task", "free")
     if task not in TASKS:
         raise SystemExit(f"--task: unknown task {task!r}; allowed: {', '.join(TASKS)}")
-    from mmtorchrl.cli import check_overrides
+    from mmtorchrl.cli.overrides import check_overrides
 
     overrides = TASKS[task] + list(args.overrides)
     check_overrides(os.path.join(ROOT, "conf"), "config", overrides)  # one line naming the key, as train.py
@@ -218,8 +219,8 @@ def compose_config(args):
 
 def make_eval_set(cfg):
     """The fixed evaluation set, built exactly as the trainer builds its own."""
-    from mmtorchrl.agents.evaluation import FixedEvalSet
-    from mmtorchrl.factories import make_env
+    from mmtorchrl.agents.selection import FixedEvalSet
+    from mmtorchrl.envs.factory import make_env
 
     probe = make_env(cfg, num_envs=1)
     e, c = cfg.train.eval, cfg.train.curriculum

@@ -48,7 +48,7 @@ train:
     every_frames: 50000   # write checkpoints/last.pt every this many frames (and at the end); best.pt at each best eval
     save_replay: true     # include the replay buffer in last.pt (resume then continues with the same memory)
 
-ship:                     # how `python -m mmtorchrl.ship <run>/checkpoints/best.pt <name>` exports this run's policy
+ship:                     # how `python -m mmtorchrl.cli.ship <run>/checkpoints/best.pt <name>` exports this run's policy
   actor: online           # online: the actor the run evaluated | target: the loss's Polyak-averaged target actor (agent.tau)
                           # | best: the one that won best.pt's evaluation (train.eval.target_actor; else online)
   mirror: false           # true: exported mirror-symmetric (each action the mean over the observation and its mirror image)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from omegaconf import OmegaConf
 
-from .physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 _ABSENT = object()
 

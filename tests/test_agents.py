@@ -3,6 +3,7 @@ import math
 
 import pytest
 import torch
+from tensordict import TensorDict
 from torch import nn
 
 import mmtorchrl
@@ -10,7 +11,6 @@ from mmtorchrl import ConfigError
 from mmtorchrl.agents import Actor, Critic, DistanceCurriculum, NetConfig, load_policy, save_checkpoint
 from mmtorchrl.agents.factories import make_actor_critic
 from mmtorchrl.envs import MotorEnv
-from tensordict import TensorDict
 
 
 def _obs(n, W=30, seed=0):
@@ -164,7 +164,7 @@ def test_load_policy_rejects_other_motor_sensor_size_and_corrupt_files(tmp_path)
 
 
 def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monkeypatch):
-    from mmtorchrl import ship
+    from mmtorchrl.cli import ship
     from mmtorchrl.agents import checkpoint as ckmod
 
     src = tmp_path / "run" / "checkpoints" / "last.pt"
@@ -204,7 +204,7 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
 
 def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     """ship --actor target exports the loss's target actor; --mirror the same weights, symmetrised."""
-    from mmtorchrl import ship
+    from mmtorchrl.cli import ship
     from mmtorchrl.agents import checkpoint as ckmod
     from mmtorchrl.agents.networks import mirror_action, mirror_observation  # noqa: F401 (re-exported)
 
@@ -266,9 +266,9 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
 
 
 def test_best_checkpoint_rule_success_then_arrival_time():
-    from mmtorchrl.agents.trainer import Trainer
-
     from types import SimpleNamespace
+
+    from mmtorchrl.agents.trainer import Trainer
 
     t = Trainer.__new__(Trainer)  # only the bookkeeping fields are needed
     t.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))

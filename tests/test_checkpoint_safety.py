@@ -14,14 +14,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_train import TINY, _cfg
 
 import mmtorchrl
-from mmtorchrl.agents.checkpoint import (FORMAT, PRETRAINED_DIR, load_checkpoint, load_replay_state, replay_state,
-                                         rng_state, save_checkpoint, set_rng_state)
+from mmtorchrl.agents.checkpoint import (
+    FORMAT,
+    PRETRAINED_DIR,
+    load_checkpoint,
+    load_replay_state,
+    replay_state,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 from mmtorchrl.agents.trainer import NonFiniteError, Trainer, train
-from mmtorchrl.physics.motors import ConfigError
-
-from test_train import TINY, _cfg
+from mmtorchrl.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,10 +56,10 @@ def _one_line(text: str) -> str:
 
 
 def test_a_crafted_checkpoint_is_refused_by_every_library_entry_point_and_its_code_never_runs(tmp_path, capsys):
-    from mmtorchrl.agents.runlog import main as runlog_main
-    from mmtorchrl.cli import resume_argv
+    from mmtorchrl.cli.overrides import resume_argv
+    from mmtorchrl.cli.runlog import main as runlog_main
+    from mmtorchrl.cli.ship import main as ship_main
     from mmtorchrl.eval.protocols import resolve_policies
-    from mmtorchrl.ship import main as ship_main
 
     marker = tmp_path / "pwned"
     evil = _crafted(tmp_path / "evil.pt", marker)
@@ -178,10 +185,10 @@ def _old_style_checkpoint(tmp_path) -> Path:
 
 
 def test_older_checkpoints_load_or_say_how_to_convert_them(tmp_path, capsys):
-    from mmtorchrl.convert import main as convert_main
+    from mmtorchrl.cli.convert import main as convert_main
 
     last = _old_style_checkpoint(tmp_path)
-    with pytest.raises(ConfigError, match=r"python -m mmtorchrl.convert .*last.pt --trust") as info:
+    with pytest.raises(ConfigError, match=r"python -m mmtorchrl.cli.convert .*last.pt --trust") as info:
         load_checkpoint(last)
     assert "\n" not in str(info.value)
     # a best.pt of that form (numpy generator state, no replay) loads as it is
@@ -347,7 +354,7 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
 
 
 def test_resume_argv_relaunches_with_the_runs_overrides_and_these_on_top(tmp_path):
-    from mmtorchrl.cli import resume_argv
+    from mmtorchrl.cli.overrides import resume_argv
 
     run = tmp_path / "run"
     train(_cfg("motor=rotor", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run,

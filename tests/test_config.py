@@ -228,7 +228,7 @@ def test_integer_fields_accept_a_whole_float_from_the_command_line():
     ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
 ])
 def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_path):
-    from mmtorchrl.eval.report import evaluate
+    from mmtorchrl.eval.runner import evaluate
 
     with initialize_config_dir(config_dir=os.path.abspath(os.path.join(CONF, "eval")), version_base=None):
         cfg = compose(config_name="evaluate", overrides=["evaluate=tiny", "experiment=free_space", override])
@@ -278,7 +278,7 @@ def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path
 
 def test_override_check_lets_good_overrides_through():
     """Known options and keys, sweeps of them, additions, hydra's own keys and launcher plugins pass."""
-    from mmtorchrl.cli import check_overrides
+    from mmtorchrl.cli.overrides import check_overrides
 
     for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel", "motor.R=1,3,5"],
                  ["+train.note=hello"], ["experiment=_base"], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
@@ -290,7 +290,7 @@ def test_override_check_lets_good_overrides_through():
 def test_run_dir_check_reads_overrides_as_hydra_does(tmp_path):
     """check_run_dir (before Hydra writes .hydra/): +/++ prefixes, quotes, resume=null (a fresh run),
     hydra.mode=MULTIRUN; a dir without checkpoints or an interpolated one passes."""
-    from mmtorchrl.cli import check_run_dir
+    from mmtorchrl.cli.overrides import check_run_dir
 
     run, sweep = tmp_path / "run", tmp_path / "sweep"
     (run / "checkpoints").mkdir(parents=True)
@@ -313,8 +313,8 @@ def test_run_dir_check_reads_overrides_as_hydra_does(tmp_path):
 def test_integer_settings_given_as_whole_floats_become_ints():
     """3e5-style values pass the integer rules, so the settings store them as ints (range() and
     torch.linspace refuse floats)."""
-    from mmtorchrl.eval.baselines import BaselineParams
-    from mmtorchrl.eval.dp import DPSettings
+    from mmtorchrl.controllers.dp import DPSettings
+    from mmtorchrl.controllers.params import BaselineParams
 
     b, d = BaselineParams(lookahead=5.0), DPSettings(w_levels=9.0, samples=4.8e1)
     assert type(b.lookahead) is int and type(d.w_levels) is int and d.samples == 48 and type(d.samples) is int

@@ -1,12 +1,12 @@
 """Every command the README and docs/ show parses: train.py / evaluate.py overrides through the
-same check train.py and evaluate.py run first (mmtorchrl.cli.check_overrides: group options, keys,
+same check train.py and evaluate.py run first (mmtorchrl.cli.overrides.check_overrides: group options, keys,
 grammar), the argparse tools (python -m mmtorchrl..., benchmarks/*.py) through their own parsers.
 Nothing is run. Commands with placeholders (<run dir>, ..., [--optional]) are skipped."""
 from __future__ import annotations
 
 import argparse
-import importlib
 import glob
+import importlib
 import importlib.util
 import os
 import re
@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from mmtorchrl.cli import check_overrides
+from mmtorchrl.cli.overrides import check_overrides
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 DOCS = [os.path.join(ROOT, "README.md"), os.path.join(ROOT, "outputs", "README.md"),
@@ -58,7 +58,7 @@ COMMANDS = documented_commands()
 
 def test_the_docs_show_commands_of_every_kind():
     progs = {p for _, p, _ in COMMANDS}
-    assert {"train.py", "evaluate.py", "-m mmtorchrl.ship", "-m mmtorchrl.eval.dp", "-m mmtorchrl.agents.runlog",
+    assert {"train.py", "evaluate.py", "-m mmtorchrl.cli.ship", "-m mmtorchrl.cli.dp", "-m mmtorchrl.cli.runlog",
             "benchmarks/sim_throughput.py", "benchmarks/vs_sb3.py"} <= progs, progs
     assert len(COMMANDS) > 100
 
@@ -123,7 +123,7 @@ def test_documented_policies_exist():
     """Every policies=[...] entry of a documented evaluate.py command is a baseline spec that parses or
     a shipped policy name (mmtorchrl.list_pretrained()); checkpoint paths are not checked."""
     from mmtorchrl import list_pretrained
-    from mmtorchrl.eval.baselines import parse_baseline
+    from mmtorchrl.controllers.baselines import parse_baseline
 
     entries = _policy_entries()
     assert len(entries) > 20

@@ -1,4 +1,4 @@
-"""The dynamic-programming controller (mmtorchrl.eval.dp): grid reads, exact noise-free answers,
+"""The dynamic-programming controller (mmtorchrl.controllers.dp): grid reads, exact noise-free answers,
 agreement of the table's prediction with rollouts in the env, and its errors."""
 import math
 
@@ -6,10 +6,10 @@ import pytest
 import torch
 
 from mmtorchrl import ConfigError
+from mmtorchrl.controllers.baselines import BaselinePolicy, make_baseline
+from mmtorchrl.controllers.dp import DPPolicy, DPSettings, GridValue, action_grid
 from mmtorchrl.envs import MotorEnv
-from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
-from mmtorchrl.eval.dp import DPPolicy, DPSettings, GridValue, action_grid
-from mmtorchrl.eval.protocols import rollout, start_state
+from mmtorchrl.envs.rollout import rollout, start_state
 from mmtorchrl.physics import make_motor_params
 
 SMALL = DPSettings(half_width=12.0, spacing=0.5, samples=16)
@@ -111,7 +111,8 @@ def test_stay_objective_keeps_the_motor_at_the_target_as_predicted():
 
 
 def test_transport_dp_ceiling_noise_free_is_one_and_with_noise_matches_its_controller():
-    from mmtorchrl.eval.dp import TransportDP, transport_check
+    from mmtorchrl.controllers.dp import TransportDP
+    from mmtorchrl.eval.dp_check import transport_check
     from mmtorchrl.physics.motors import make_motor_params
 
     quiet = TransportDP(make_motor_params("full_control", brownian=False), "full_control",
@@ -130,7 +131,7 @@ def test_command_line_bad_input_is_one_line():
     for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
                        (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),  # was ZeroDivisionError
                        (["--task", "transport", "--lam", "5"], "error: --lam: not used by --task transport")):  # was ignored
-        r = subprocess.run([sys.executable, "-m", "mmtorchrl.eval.dp", "--motor", "rotor", *args],
+        r = subprocess.run([sys.executable, "-m", "mmtorchrl.cli.dp", "--motor", "rotor", *args],
                            capture_output=True, text=True)
         err = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
@@ -161,7 +162,7 @@ def test_transport_dp_sweep_equals_the_per_draw_average():
     iteration written over the draws themselves (the form before the matrix), to rounding."""
     import dataclasses
 
-    from mmtorchrl.eval.dp import TransportDP, one_step
+    from mmtorchrl.controllers.dp import TransportDP, one_step
     from mmtorchrl.physics.motors import make_motor_params
 
     params, s, phis = make_motor_params("rotor", R=1.0), DPSettings(samples=64, w_levels=11), 72
@@ -190,7 +191,7 @@ def test_far_transport_hands_off_grid_targets_to_the_transport_controller():
     one-line errors."""
     import dataclasses
 
-    from mmtorchrl.eval.dp import TransportDPPolicy
+    from mmtorchrl.controllers.dp import TransportDPPolicy
 
     env = MotorEnv(motor="translator", task="navigation", num_envs=4, max_steps=None, seed=0)
     far = DPPolicy(env, BaselinePolicy(env, "steer"), dataclasses.replace(SMALL, far="transport"))

@@ -1,4 +1,4 @@
-"""The channel transport DP (mmtorchrl.eval.dp_channel): its ceiling against the free-space one in a
+"""The channel transport DP (mmtorchrl.controllers.dp_channel): its ceiling against the free-space one in a
 straight walled channel, the controller in the env, the node grid, and its errors."""
 import math
 
@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from mmtorchrl import ConfigError
+from mmtorchrl.controllers.dp import DPSettings, TransportDP
+from mmtorchrl.controllers.dp_channel import ChannelDPPolicy, ChannelDPSettings, ChannelTransportDP
 from mmtorchrl.envs import MotorEnv
-from mmtorchrl.eval.dp import DPSettings, TransportDP
-from mmtorchrl.eval.dp_channel import ChannelDPPolicy, ChannelDPSettings, ChannelTransportDP
-from mmtorchrl.eval.protocols import rollout, start_state
+from mmtorchrl.envs.rollout import rollout, start_state
 from mmtorchrl.physics.maps import CONTACT
 
 
@@ -71,8 +71,8 @@ def test_channel_dp_baseline_hands_over_to_the_planner_near_and_behind_the_targe
     """baseline:dp in the finite square channel (ChannelHybridPolicy): the transport DP's action for
     targets more than `handover` ahead along +y, exactly the planner's for the others; one solve per
     process for the same motor, noise, world and settings."""
-    from mmtorchrl.eval.baselines import BaselinePolicy, make_baseline
-    from mmtorchrl.eval.dp_channel import ChannelHybridPolicy, solved_channel_dp
+    from mmtorchrl.controllers.baselines import BaselinePolicy, make_baseline
+    from mmtorchrl.controllers.dp_channel import ChannelHybridPolicy, solved_channel_dp
 
     env = MotorEnv(motor="translator", world="square_channel", num_envs=6, seed=1)
     hybrid = make_baseline(env, "dp", dp_settings=COARSE)
@@ -92,7 +92,7 @@ def test_channel_dp_baseline_hands_over_to_the_planner_near_and_behind_the_targe
 
 
 def test_channel_dp_baseline_errors(tmp_path):
-    from mmtorchrl.eval.baselines import make_baseline
+    from mmtorchrl.controllers.baselines import make_baseline
 
     env = MotorEnv(motor="translator", world="square_channel", num_envs=1)
     with pytest.raises(ConfigError, match="do not apply in a channel"):

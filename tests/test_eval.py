@@ -13,7 +13,7 @@ from PIL import Image
 
 from mmtorchrl import ConfigError
 from mmtorchrl.eval.protocols import EXPERIMENTS, resolve_policies
-from mmtorchrl.eval.report import evaluate
+from mmtorchrl.eval.runner import evaluate
 from mmtorchrl.eval.stats import proportion, summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,7 +210,7 @@ def test_summary_statistics():
 def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
     import json
 
-    from mmtorchrl.eval import table
+    from mmtorchrl.cli import table
     from mmtorchrl.eval.stats import proportion, summary
 
     fig = {"fig4b_transport": {"a (x)": summary([0.8, 0.9, 1.0], unit="v_max")},
@@ -260,8 +260,8 @@ def test_channel_period_time_per_column(all_run, capsys):
             t = [float(r["tau_per_period"]) for r in rows if r["policy"] == label and r["world"] == world]
             assert len(t) == period and min(t) >= 0.0
             assert sum(t) == pytest.approx(period / (s["mean"] * 20.0), rel=1e-4)
-    # python -m mmtorchrl.eval.table <dir> --period: one row per column and a sum row per world
-    from mmtorchrl.eval import table
+    # python -m mmtorchrl.cli.table <dir> --period: one row per column and a sum row per world
+    from mmtorchrl.cli import table
 
     assert table.main([str(out / "channels"), "--period"]) == 0
     printed = capsys.readouterr().out
@@ -322,7 +322,7 @@ def test_arrival_summary_accounts_for_runs_that_never_arrived():
     """The arrivals' mean alone favours a policy that fails more often: the summary also gives the
     mean with the never-arrived counted at the cap (a lower bound) and the median over all runs."""
     from mmtorchrl.eval.stats import arrival_summary
-    from mmtorchrl.eval.table import rows
+    from mmtorchrl.eval.tables import rows
 
     nan = float("nan")
     s = arrival_summary(torch.tensor([1.0, 2.0, 3.0, nan]), cap=10.0, unit="tau")

@@ -6,13 +6,13 @@ import torch
 
 from mmtorchrl.physics import (
     channel_step,
+    cross_channel,
     draw_noise,
     free_space_step,
     make_motor_params,
     prepare_map,
     reference_step,
     square_channel,
-    cross_channel,
 )
 from mmtorchrl.physics.motors import diffusivity_from_lambda, lambda_from_diffusivity
 

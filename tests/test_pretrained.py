@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 import mmtorchrl
 from mmtorchrl.agents.checkpoint import PRETRAINED_DIR, load_checkpoint
 from mmtorchrl.envs import MotorEnv
-from mmtorchrl.eval.protocols import rollout, start_state
+from mmtorchrl.envs.rollout import rollout, start_state
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "conf")
 NAMES = mmtorchrl.list_pretrained()

@@ -30,7 +30,7 @@ def test_render_rejects_malformed_trajectory(tmp_path):
 
 
 def test_demo_writes_png(tmp_path, monkeypatch):
-    from mmtorchrl import demo
+    from mmtorchrl.cli import draw as demo
 
     monkeypatch.chdir(tmp_path)
     demo.main(["full_control", "free_space"])
@@ -49,6 +49,6 @@ def test_demo_bad_input_is_one_line(args, line):
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "mmtorchrl.demo", *args], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-m", "mmtorchrl.cli.draw", *args], capture_output=True, text=True, timeout=120)
     err = [x for x in r.stderr.splitlines() if x.strip()]
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr

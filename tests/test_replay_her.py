@@ -149,6 +149,7 @@ def test_trainer_update_writes_the_losss_td_error_as_priority(tmp_path):
     """`Trainer.update` feeds the loss's TD errors back: afterwards the sampled rows (relabelled ones
     included) hold (|td_error| + eps)^alpha in the sum tree, and no other row changed."""
     from test_train import _cfg
+
     from mmtorchrl.agents.trainer import Trainer
 
     tr = Trainer(_cfg("train.logger.tensorboard=false"), run_dir=tmp_path)

@@ -4,12 +4,11 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
+from test_train import _cfg
 
 from mmtorchrl.agents.shaping import DistanceShaping, distance_potential, make_shaping
 from mmtorchrl.envs import MotorEnv
-from mmtorchrl.physics.motors import ConfigError
-
-from test_train import _cfg
+from mmtorchrl.errors import ConfigError
 
 GAMMA = 0.99
 

@@ -7,8 +7,14 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from mmtorchrl import make_env
-from mmtorchrl.agents.factories import (make_actor_critic, make_exploration_policy, make_net_config,
-                                        make_relabeller, make_train_env, replay_keys)
+from mmtorchrl.agents.factories import (
+    make_actor_critic,
+    make_exploration_policy,
+    make_net_config,
+    make_relabeller,
+    make_train_env,
+    replay_keys,
+)
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 

@@ -82,9 +82,9 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     """train.eval.target_actor evaluates the loss's target actor beside the online one (eval_target/),
     best.pt records which won (ship.actor=best exports that one), and the training itself is untouched:
     the same losses and the same last.pt weights as without it."""
-    from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
-
     from mmtorchrl.agents import runlog
+    from mmtorchrl.cli import runlog as runlog_cli
+    from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
     over = ("train.eval.every_frames=64", "collector.total_frames=448")
     a = train(_cfg(*over, "train.logger.tensorboard=false"), run_dir=tmp_path / "a")
@@ -197,7 +197,7 @@ def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
     path: a chain of nested folders), and world_tag leaves the named worlds alone."""
     import numpy as np
 
-    from mmtorchrl.factories import world_tag
+    from mmtorchrl.envs.factory import world_tag
 
     assert world_tag("square_channel") == "square_channel" and world_tag("maps/maze.png") == "map_maze"
     assert world_tag("C:\\maps\\maze.v2.npy") == "map_maze.v2" and world_tag("/data/maps/room/") == "map_room"
@@ -239,7 +239,7 @@ def test_cli_run_and_multirun(tmp_path):
 
 def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import make_baseline
+    from mmtorchrl.controllers.baselines import make_baseline
 
     cfg = _cfg("world=square_channel", "agent.encoder=cnn_small", "env.sensor_size=12",
                "collector.demo_frames=128", "collector.demo_noise=0.3", "agent.bc_weight=1.0")
@@ -272,7 +272,7 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
     its stored (unrelabelled) transitions carries the demonstrator's clean action for that state, so
     behaviour cloning covers them; without demonstration frames it labels from the first frame."""
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import make_baseline
+    from mmtorchrl.controllers.baselines import make_baseline
 
     tr = Trainer(_cfg("collector.demo_frames=64", "collector.demo_noise=0.3", "agent.bc_weight=1.0",
                       "collector.demo_label=true"), run_dir=tmp_path)
@@ -297,7 +297,7 @@ def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
     without the buffer or the demonstrations it is a one-line error."""
     from mmtorchrl.agents.checkpoint import target_actor_weights
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.errors import ConfigError
 
     over = ("collector.demo_frames=192", "collector.demo_noise=0.1", "agent.bc_weight=1.0",
             "replay.bc_capacity=1000", "train.eval.every_frames=1000", "collector.updates_per_batch=1")
@@ -354,8 +354,8 @@ def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
     copies), each with the demonstrator's clean action; last.pt carries it and a resume restores it; without
     agent.bc_weight the buffer is a one-line error."""
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import make_baseline
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.controllers.baselines import make_baseline
+    from mmtorchrl.errors import ConfigError
 
     over = ("collector.demo_frames=64", "collector.demo_noise=0.3", "agent.bc_weight=1.0", "replay.bc_capacity=1000")
     tr = Trainer(_cfg(*over), run_dir=tmp_path)
@@ -404,9 +404,9 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
     within [T_c, T_c + train.eval.window] (checked against runs whose arrival times are known), train.eval.min_distance =
     max_distance puts every evaluation goal at that distance, and train.eval.criterion=window picks best.pt
     by it; the criterion outside timed arrival and a min_distance below the threshold are one-line errors."""
-    from mmtorchrl.agents.evaluation import FixedEvalSet
+    from mmtorchrl.agents.selection import FixedEvalSet
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.errors import ConfigError
 
     cfg = _cfg("task=timed_arrival", "task.T_c=0.3", "train.eval.min_distance=2.0", "train.eval.max_distance=2.0",
                "train.eval.criterion=window", "train.eval.num_episodes=16", "env.max_steps=20")
@@ -449,7 +449,7 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
 
 def test_behaviour_cloning_needs_demonstrations(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.errors import ConfigError
 
     with pytest.raises(ConfigError, match="agent.bc_weight"):
         Trainer(_cfg("agent.bc_weight=1.0"), run_dir=tmp_path)
@@ -459,9 +459,9 @@ def test_demonstrations_from_the_dp_controller(tmp_path, monkeypatch):
     """collector.demo_baseline=dp: the stored demo_action is the DP controller's clean action; an
     unknown kind, or dp in a map, is a one-line error."""
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import BaselinePolicy
-    from mmtorchrl.eval.dp import DPPolicy, DPSettings
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.controllers.baselines import BaselinePolicy
+    from mmtorchrl.controllers.dp import DPPolicy, DPSettings
+    from mmtorchrl.errors import ConfigError
 
     small = DPSettings(half_width=12.0, spacing=0.5, samples=8)  # a quick table: the wiring is tested here
     monkeypatch.setattr(DPSettings, "for_task", classmethod(lambda cls, task: small))
@@ -487,9 +487,9 @@ def test_demonstrations_from_the_channel_dp(tmp_path, monkeypatch):
     import numpy as np
 
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import BaselinePolicy
-    from mmtorchrl.eval.dp_channel import ChannelDPSettings, ChannelHybridPolicy
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.controllers.baselines import BaselinePolicy
+    from mmtorchrl.controllers.dp_channel import ChannelDPSettings, ChannelHybridPolicy
+    from mmtorchrl.errors import ConfigError
 
     small = ChannelDPSettings(spacing=1.0, headings=8, samples=2, v_levels=3, iters=300)  # the wiring only
     monkeypatch.setattr(ChannelHybridPolicy, "default_settings", small)
@@ -527,6 +527,7 @@ def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
 
 def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys):
     from mmtorchrl.agents import runlog
+    from mmtorchrl.cli import runlog as runlog_cli
 
     s = train(_cfg(), run_dir=tmp_path)
     hist = runlog.eval_history(tmp_path)
@@ -535,16 +536,16 @@ def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys
     assert 0 <= hist[0]["seconds"] <= hist[1]["seconds"]
     assert runlog.first_reaching(hist, 2.0) is None
     assert runlog.first_reaching(hist, 0.0) == hist[0]
-    assert runlog.main([str(tmp_path), "--first", "0"]) == 0
+    assert runlog_cli.main([str(tmp_path), "--first", "0"]) == 0
     assert "first evaluation with success >= 0.00: 128 frames" in capsys.readouterr().out
-    assert runlog.main([str(tmp_path / "missing")]) == 2
+    assert runlog_cli.main([str(tmp_path / "missing")]) == 2
     assert "no TensorBoard folder" in capsys.readouterr().err
     # any logged scalar by frames: the evaluations' success as in the history; an unknown tag names the logged ones
-    assert runlog.main([str(tmp_path), "--scalar", "eval/success_rate"]) == 0
+    assert runlog_cli.main([str(tmp_path), "--scalar", "eval/success_rate"]) == 0
     rows = capsys.readouterr().out.strip().splitlines()[2:]
     assert [(int(r.split("|")[1]), float(r.split("|")[2])) for r in rows] == \
         [(h["frames"], pytest.approx(h["success_rate"])) for h in hist]
-    assert runlog.main([str(tmp_path), "--scalar", "train/nothing"]) == 2
+    assert runlog_cli.main([str(tmp_path), "--scalar", "train/nothing"]) == 2
     err = capsys.readouterr().err
     assert "train/nothing" in err and "eval/success_rate" in err and len(err.strip().splitlines()) == 1
     # the learning curve: its evaluation points are the run's evaluations
@@ -554,7 +555,7 @@ def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys
     assert list(ev.get_xdata()) == [128, 256]
     assert list(ev.get_ydata()) == pytest.approx([h["success_rate"] for h in hist])
     (tmp_path / "learning_curve.png").unlink()
-    assert runlog.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "learning_curve.png").is_file()
+    assert runlog_cli.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "learning_curve.png").is_file()
 
 
 def test_update_records_with_different_keys_average_per_key():
@@ -570,6 +571,7 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     from torch.utils.tensorboard import SummaryWriter
 
     from mmtorchrl.agents import runlog
+    from mmtorchrl.cli import runlog as runlog_cli
 
     for name, vals in {"her0_seed0": [0.2, 0.6], "her0_seed1": [0.4, 1.0], "her0.8_seed0": [0.5]}.items():
         w = SummaryWriter(str(tmp_path / name / "tb"))
@@ -583,20 +585,20 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     assert "| her0.8_seed0 | 0.50 | – |" in table
     assert "| her0_seed* (mean of 2) | 0.30 | 0.80 |" in table
     assert not any(r.startswith("| her0.8_seed*") for r in table)  # one seed: no mean row
-    assert runlog.main([str(tmp_path)]) == 0 and "her0_seed* (mean of 2)" in capsys.readouterr().out
-    assert runlog.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "sweep_curves.png").stat().st_size > 5_000
+    assert runlog_cli.main([str(tmp_path)]) == 0 and "her0_seed* (mean of 2)" in capsys.readouterr().out
+    assert runlog_cli.main([str(tmp_path), "--plot"]) == 0 and (tmp_path / "sweep_curves.png").stat().st_size > 5_000
     empty = tmp_path / "empty"
     empty.mkdir()
-    assert runlog.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err
-    assert runlog.main([str(tmp_path), "--first", "0.5"]) == 2 and "--first: for one run dir" in capsys.readouterr().err
+    assert runlog_cli.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err
+    assert runlog_cli.main([str(tmp_path), "--first", "0.5"]) == 2 and "--first: for one run dir" in capsys.readouterr().err
     untracked = tmp_path / "no_tb_run"  # train.logger.tensorboard=false: a run dir, not a sweep
     (untracked / "checkpoints").mkdir(parents=True)
-    assert runlog.main([str(untracked)]) == 2 and "run dir: no TensorBoard folder" in capsys.readouterr().err
+    assert runlog_cli.main([str(untracked)]) == 2 and "run dir: no TensorBoard folder" in capsys.readouterr().err
     quiet = tmp_path / "quiet_run"
     SummaryWriter(str(quiet / "tb")).close()  # a run that has logged nothing yet
-    assert runlog.main([str(quiet)]) == 2 and "logged no evaluations yet" in capsys.readouterr().err
+    assert runlog_cli.main([str(quiet)]) == 2 and "logged no evaluations yet" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse: --first is a fraction
-        runlog.main([str(quiet), "--first", "2"])
+        runlog_cli.main([str(quiet), "--first", "2"])
 
 
 @pytest.mark.parametrize("agent", ["ddpg", "td3"])
@@ -606,7 +608,7 @@ def test_foreach_soft_update_equals_torchrl_soft_update(agent):
     from torchrl.objectives import SoftUpdate
 
     from mmtorchrl.agents.factories import ForeachSoftUpdate, make_actor_critic, make_loss, make_net_config
-    from mmtorchrl.factories import make_env
+    from mmtorchrl.envs.factory import make_env
 
     cfg = _cfg(f"agent={agent}")
     env = make_env(cfg)
@@ -638,7 +640,7 @@ def test_default_target_update_moves_targets_by_tau_towards_the_sources():
     """The paper's beta = agent.tau = 0.01 in the direction SPEC means: after one update every target
     parameter is target + 0.01 (source - target), not 0.99 of the way (torchrl's eps = 1 - tau)."""
     from mmtorchrl.agents.factories import make_actor_critic, make_loss, make_net_config
-    from mmtorchrl.factories import make_env
+    from mmtorchrl.envs.factory import make_env
 
     cfg = _cfg()
     assert cfg.agent.tau == 0.01
@@ -687,6 +689,7 @@ def test_runlog_groups_sweep_jobs_by_their_overrides_not_their_names(tmp_path):
     from torch.utils.tensorboard import SummaryWriter
 
     from mmtorchrl.agents import runlog
+    from mmtorchrl.cli import runlog as runlog_cli
 
     jobs = [("0.8", 0, [0.2]), ("0.8", 1, [0.4]), ("0.9", 0, [0.6]), ("0.9", 1, [1.0])]
     for num, (her, seed, vals) in enumerate(jobs):
@@ -798,9 +801,9 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
     is that controller's clean action. Set with another demonstrator or in a channel, it is a one-line
     error."""
     from mmtorchrl.agents.trainer import Trainer
-    from mmtorchrl.eval.baselines import BaselinePolicy
-    from mmtorchrl.eval.dp import DPPolicy, DPSettings, TransportDPPolicy
-    from mmtorchrl.physics.motors import ConfigError
+    from mmtorchrl.controllers.baselines import BaselinePolicy
+    from mmtorchrl.controllers.dp import DPPolicy, DPSettings, TransportDPPolicy
+    from mmtorchrl.errors import ConfigError
 
     small = ("collector.demo_dp.half_width=6.0", "collector.demo_dp.spacing=1.0", "collector.demo_dp.samples=4",
              "collector.demo_dp.horizon=1.0")  # a quick table: the wiring is tested here
@@ -910,7 +913,7 @@ def test_target_networks_follow_the_online_batchnorm_statistics(agent):
     drops them (they need no gradient), so the targets normalised with mean 0 / var 1 for the whole
     run. The trainer's updater copies them from the online networks at every update."""
     from mmtorchrl.agents.factories import make_actor_critic, make_loss, make_net_config
-    from mmtorchrl.factories import make_env
+    from mmtorchrl.envs.factory import make_env
 
     cfg = _cfg(f"agent={agent}", "world=square_channel", "agent.encoder=cnn")
     env = make_env(cfg)

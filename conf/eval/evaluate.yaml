@@ -12,7 +12,7 @@ experiment: all         # all | policy_maps | steering | local | free_space | lo
 # Controllers compared in every figure: checkpoint paths / run dirs, shipped pretrained names
 # (mmtorchrl.list_pretrained()), or classical baselines baseline[:kind][@motor[_R<r>]] with kind
 # auto (steer/cone in free space, geodesic planner in maps, timed in timed_arrival) | steer | cone |
-# planner | timed | dp (dynamic programming, free space; mmtorchrl.eval.dp). Default: the paper's line-up,
+# planner | timed | dp (dynamic programming, free space; mmtorchrl.controllers.dp). Default: the paper's line-up,
 # full-control vs rotor R = 1, 3, 5 vs translator.
 policies:
   - baseline@full_control
@@ -20,7 +20,7 @@ policies:
   - baseline@rotor_R3
   - baseline@rotor_R5
   - baseline@translator
-baseline:               # BaselineParams for every baseline; null = the tuned default (mmtorchrl/eval/baselines.py)
+baseline:               # BaselineParams for every baseline; null = the tuned default (mmtorchrl/controllers/baselines.py)
   turn_gain: null       # fraction of the heading error turned within one control step (1.0)
   speed_exponent: null  # full-control: v' <= cos(heading error)^k (0.0: full speed whenever it helps)
   cone: null            # translator: propel only within +-cone rad of the target (pi/2)
@@ -33,7 +33,7 @@ baseline:               # BaselineParams for every baseline; null = the tuned de
   loiter_margin: null   # timed rotor: keep >= 1 + R + margin from the target while waiting (2.0 a)
   translator_rule: null # translator in a map: descent (tries v' through one noise-free step, keeps the best for the planner's distance to go) | cone
   pose_grid: null       # > 0: the baseline reads its position rounded to this grid in a (1 = the sensor's 1a pixel); 0: exact (0.0)
-dp:                     # baseline:dp table (mmtorchrl.eval.dp.DPSettings); null = the task's default
+dp:                     # baseline:dp table (mmtorchrl.controllers.dp.DPSettings); null = the task's default
   objective: null       # auto (timed in timed_arrival, else arrive) | arrive | stay (sigma, e.g. for localization)
   half_width: null      # grid of motor-frame targets +-h a (30 timed, 14 otherwise)
   spacing: null         # grid spacing, a (0.4 timed, 0.25 otherwise)
@@ -42,7 +42,7 @@ dp:                     # baseline:dp table (mmtorchrl.eval.dp.DPSettings); null
   v_levels: null        # levels of v' (5)
   horizon: null         # untimed look-ahead, tau (4)
   far: null             # untimed, off the grid: steer (the steer / cone rule, default) | transport (the transport DP's
-                        # controller towards the target, mmtorchrl.eval.dp.TransportDPPolicy)
+                        # controller towards the target, mmtorchrl.controllers.dp.TransportDPPolicy)
 device: cpu             # cpu | cuda: envs and policies run there
 seed: 0                 # seeds every env (each protocol offsets it); same seed -> same JSON
 backend: auto           # obstacle integrator on CPU: auto | numba | torch

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/cross_rotor_R1.pt: rotor R=1, cross channel (finite), navigation
 #   python train.py experiment=cross_rotor_R1
-#   python -m mmtorchrl.ship outputs/experiment/cross_rotor_R1/<time>/checkpoints/best.pt cross_rotor_R1 --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/cross_rotor_R1/<time>/checkpoints/best.pt cross_rotor_R1 --force
 defaults:
   - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, demo_label
   - override /motor: rotor

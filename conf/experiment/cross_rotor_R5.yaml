@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/cross_rotor_R5.pt: rotor R=5, cross channel (finite), navigation
 #   python train.py experiment=cross_rotor_R5
-#   python -m mmtorchrl.ship outputs/experiment/cross_rotor_R5/<time>/checkpoints/best.pt cross_rotor_R5 --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/cross_rotor_R5/<time>/checkpoints/best.pt cross_rotor_R5 --force
 defaults:
   - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, demo_label
   - override /motor: rotor

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/cross_translator.pt: translator, cross channel (finite), navigation
 #   python train.py experiment=cross_translator
-#   python -m mmtorchrl.ship outputs/experiment/cross_translator/<time>/checkpoints/best.pt cross_translator --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/cross_translator/<time>/checkpoints/best.pt cross_translator --force
 defaults:
   - _base       # not _channel: the translator keeps its own 500-step episodes and curriculum
   - override /motor: translator

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_full_control.pt: full_control, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_full_control
-#   python -m mmtorchrl.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control --force   (exports as ship: below)
+#   python -m mmtorchrl.cli.ship outputs/experiment/free_full_control/<time>/checkpoints/best.pt free_full_control --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: full_control

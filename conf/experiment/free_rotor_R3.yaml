@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_rotor_R3.pt: rotor R=3, free space, localization task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_rotor_R3
-#   python -m mmtorchrl.ship outputs/experiment/free_rotor_R3/<time>/checkpoints/best.pt free_rotor_R3 --force   (exports as ship: below)
+#   python -m mmtorchrl.cli.ship outputs/experiment/free_rotor_R3/<time>/checkpoints/best.pt free_rotor_R3 --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: rotor

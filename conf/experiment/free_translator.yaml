@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/free_translator.pt: translator, free space, navigation task (used for transport, first arrival and sigma)
 #   python train.py experiment=free_translator
-#   python -m mmtorchrl.ship outputs/experiment/free_translator/<time>/checkpoints/best.pt free_translator --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/free_translator/<time>/checkpoints/best.pt free_translator --force
 defaults:
   - _base
   - override /motor: translator

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/square_full_control.pt: full_control, square channel (finite), navigation
 #   python train.py experiment=square_full_control
-#   python -m mmtorchrl.ship outputs/experiment/square_full_control/<time>/checkpoints/best.pt square_full_control --force   (exports as ship: below)
+#   python -m mmtorchrl.cli.ship outputs/experiment/square_full_control/<time>/checkpoints/best.pt square_full_control --force   (exports as ship: below)
 defaults:
   - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps
   - override /motor: full_control

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/square_rotor_R1.pt: rotor R=1, square channel (finite), navigation
 #   python train.py experiment=square_rotor_R1
-#   python -m mmtorchrl.ship outputs/experiment/square_rotor_R1/<time>/checkpoints/best.pt square_rotor_R1 --force   (exports as ship: below)
+#   python -m mmtorchrl.cli.ship outputs/experiment/square_rotor_R1/<time>/checkpoints/best.pt square_rotor_R1 --force   (exports as ship: below)
 defaults:
   - _channel
   - override /motor: rotor

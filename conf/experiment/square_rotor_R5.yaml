@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/square_rotor_R5.pt: rotor R=5, square channel (finite), navigation
 #   python train.py experiment=square_rotor_R5
-#   python -m mmtorchrl.ship outputs/experiment/square_rotor_R5/<time>/checkpoints/best.pt square_rotor_R5 --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/square_rotor_R5/<time>/checkpoints/best.pt square_rotor_R5 --force
 defaults:
   - _channel
   - override /motor: rotor

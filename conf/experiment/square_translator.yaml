@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/square_translator.pt: translator, square channel (finite), navigation
 #   python train.py experiment=square_translator
-#   python -m mmtorchrl.ship outputs/experiment/square_translator/<time>/checkpoints/best.pt square_translator --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/square_translator/<time>/checkpoints/best.pt square_translator --force
 defaults:
   - _base       # not _channel: the translator keeps its own 500-step episodes and curriculum
   - override /motor: translator

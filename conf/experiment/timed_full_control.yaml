@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/timed_full_control.pt: full_control, free space, timed arrival (T_c = 5 tau)
 #   python train.py experiment=timed_full_control
-#   python -m mmtorchrl.ship outputs/experiment/timed_full_control/<time>/checkpoints/best.pt timed_full_control --force   (exports as ship: below)
+#   python -m mmtorchrl.cli.ship outputs/experiment/timed_full_control/<time>/checkpoints/best.pt timed_full_control --force   (exports as ship: below)
 defaults:
   - _base
   - override /motor: full_control

@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/timed_rotor_R5.pt: rotor R=5, free space, timed arrival (T_c = 5 tau)
 #   python train.py experiment=timed_rotor_R5
-#   python -m mmtorchrl.ship outputs/experiment/timed_rotor_R5/<time>/checkpoints/best.pt timed_rotor_R5 --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/timed_rotor_R5/<time>/checkpoints/best.pt timed_rotor_R5 --force
 defaults:
   - _base
   - override /motor: rotor

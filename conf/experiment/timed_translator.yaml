@@ -1,7 +1,7 @@
 # @package _global_
 # Shipped policy mmtorchrl/pretrained/timed_translator.pt: translator, free space, timed arrival (T_c = 5 tau)
 #   python train.py experiment=timed_translator
-#   python -m mmtorchrl.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator --force
+#   python -m mmtorchrl.cli.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator --force
 # Since session 15: TD3 imitating the timed DP controller (baseline:dp) on its own states (DAgger-style
 # demo_label), best.pt by the protocol's in-window fraction at the protocol's distance; 15.9% in the window
 # vs 6.5% for the previous recipe (docs/RESULTS.md#timed-arrival-fig-6). A second seed: docs/RESULTS.md.

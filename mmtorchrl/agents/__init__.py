@@ -1,22 +1,17 @@
 """Agents: networks, OU exploration, prioritized replay + hindsight relabelling, DDPG/TD3 losses,
 the curriculum, checkpoints and the training loop."""
-from .checkpoint import Policy, list_pretrained, load_checkpoint, load_policy, save_checkpoint
-from .curriculum import DistanceCurriculum
-from .factories import (
-    make_actor_critic,
-    make_collector,
-    make_exploration_policy,
-    make_loss,
-    make_net_config,
-    make_optimizer,
-    make_relabeller,
-    make_replay_buffer,
-    make_train_env,
-)
-from .hindsight import HindsightRelabeller
-from .networks import Actor, Critic, MotorBatchNorm2d, NetConfig
+from mmtorchrl._lazy import lazy_exports
 
-__all__ = ["Actor", "Critic", "MotorBatchNorm2d", "NetConfig", "HindsightRelabeller", "DistanceCurriculum",
-           "Policy", "load_policy", "list_pretrained", "load_checkpoint", "save_checkpoint", "make_actor_critic",
-           "make_collector", "make_exploration_policy", "make_loss", "make_net_config", "make_optimizer",
-           "make_relabeller", "make_replay_buffer", "make_train_env"]
+_EXPORTS = {
+    **dict.fromkeys(["Policy", "load_policy", "list_pretrained", "load_checkpoint", "save_checkpoint"],
+                    "mmtorchrl.agents.checkpoint"),
+    "DistanceCurriculum": "mmtorchrl.agents.curriculum",
+    **dict.fromkeys(["make_actor_critic", "make_collector", "make_exploration_policy", "make_loss", "make_net_config",
+                     "make_optimizer", "make_relabeller", "make_replay_buffer", "make_train_env"],
+                    "mmtorchrl.agents.factories"),
+    "HindsightRelabeller": "mmtorchrl.agents.hindsight",
+    **dict.fromkeys(["Actor", "Critic", "MotorBatchNorm2d", "NetConfig"], "mmtorchrl.agents.networks"),
+    "train": "mmtorchrl.agents.trainer",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = list(_EXPORTS)

@@ -18,8 +18,8 @@ import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 
-from ..physics.motors import ConfigError
-from .networks import Actor, NetConfig
+from mmtorchrl.agents.networks import Actor, NetConfig
+from mmtorchrl.errors import ConfigError
 
 FORMAT = "mmtorchrl-checkpoint-1"
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
@@ -115,7 +115,7 @@ def _refusal(path: Path, error: Exception) -> ConfigError:
     if names and all(n.startswith(_LEGACY_GLOBALS) for n in names):
         return ConfigError(f"checkpoint: {str(path)!r} stores its replay buffer as pickled TorchRL objects, "
                            f"which mmtorchrl does not unpickle; if you trust the file, convert it once with "
-                           f"`python -m mmtorchrl.convert {path} --trust`")
+                           f"`python -m mmtorchrl.cli.convert {path} --trust`")
     if names:
         return ConfigError(f"checkpoint: {str(path)!r} refused: loading it would unpickle {', '.join(names[:3])}"
                            f"{', ...' if len(names) > 3 else ''}; mmtorchrl loads only tensors and plain values "
@@ -352,3 +352,10 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
 
 def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())
+
+
+def reused_run_dir(where, key: str = "hydra.run.dir") -> str:
+    """The one-line refusal of a fresh run into a dir that holds checkpoints (this module's check
+    before Hydra starts, and the Trainer's for runs built without train.py)."""
+    return (f"{key}: {str(where)!r} already holds a run's checkpoints; resume={where} continues that run, "
+            f"or choose another {key}")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 class DistanceCurriculum:

@@ -11,10 +11,10 @@ from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
-from ..config_rules import check_given
-from ..physics.motors import ConfigError
-from .hindsight import RELABEL_KEYS, HindsightRelabeller
-from .networks import Actor, Critic, NetConfig
+from mmtorchrl.agents.hindsight import RELABEL_KEYS, HindsightRelabeller
+from mmtorchrl.agents.networks import Actor, Critic, NetConfig
+from mmtorchrl.config_rules import check_given
+from mmtorchrl.errors import ConfigError
 
 LOSSES = ("ddpg", "td3")
 
@@ -76,7 +76,7 @@ def _ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, de
 
 
 class DemoActor(TensorDictModuleBase):
-    """A classical baseline (mmtorchrl.eval.baselines: the geodesic planner in maps) as a collector
+    """A classical baseline (mmtorchrl.controllers.baselines: the geodesic planner in maps) as a collector
     policy: writes its clean action to "demo_action" (the behaviour-cloning target) and to "action"
     (which the OU module after it perturbs)."""
 
@@ -93,9 +93,10 @@ class DemoActor(TensorDictModuleBase):
 
 
 def make_demonstrator(cfg, env) -> DemoActor:
-    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.eval.baselines) as a
+    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.controllers.baselines) as a
     DemoActor. Build it once per run: `dp` solves its table here (seconds)."""
-    from ..eval.baselines import BASELINE_KINDS, BaselineParams, make_baseline
+    from mmtorchrl.controllers.baselines import BASELINE_KINDS, make_baseline
+    from mmtorchrl.controllers.params import BaselineParams
 
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
     kind = str(cfg.collector.get("demo_baseline", "auto"))
@@ -107,7 +108,7 @@ def make_demonstrator(cfg, env) -> DemoActor:
     dp = {k: v for k, v in (cfg.collector.get("demo_dp") or {}).items() if v is not None}  # DPSettings fields
     settings = None
     if dp:
-        from ..eval.dp import DPSettings
+        from mmtorchrl.controllers.dp import DPSettings
 
         check_given(DPSettings, dp, "collector.demo_dp")
         if kind != "dp" or env.prepared_map is not None:

@@ -17,7 +17,7 @@ from typing import Callable
 import torch
 from tensordict import TensorDictBase
 
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 STRATEGIES = ("future", "final")
 

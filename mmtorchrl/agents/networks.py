@@ -21,7 +21,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..physics.motors import ACTION_DIMS, ConfigError, mirror_action
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.motors import ACTION_DIMS, mirror_action
 
 ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
 SENSOR_ENCODERS = ("cnn", "cnn_small", "mlp_sensor")  # encoders that read the sensor image

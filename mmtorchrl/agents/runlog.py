@@ -1,12 +1,12 @@
 """How fast a training run learned: its evaluations against frames and wall-clock, read from the
 run's TensorBoard events.
 
-    python -m mmtorchrl.agents.runlog outputs/experiment/square_full_control/<time>
-    python -m mmtorchrl.agents.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
-    python -m mmtorchrl.agents.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
-    python -m mmtorchrl.agents.runlog <run dir> --plot         # (re)draw <run dir>/learning_curve.png
-    python -m mmtorchrl.agents.runlog <run dir> --scalar train/bc_pretrain_loss   # any logged scalar by frames
-    python -m mmtorchrl.agents.runlog outputs/multirun/<time> --plot  # + sweep_curves.png: every run's evaluations
+    python -m mmtorchrl.cli.runlog outputs/experiment/square_full_control/<time>
+    python -m mmtorchrl.cli.runlog <run dir> --first 0.95   # also: first evaluation reaching 95 %
+    python -m mmtorchrl.cli.runlog outputs/multirun/<time>  # a sweep: one row per run, success per evaluation
+    python -m mmtorchrl.cli.runlog <run dir> --plot         # (re)draw <run dir>/learning_curve.png
+    python -m mmtorchrl.cli.runlog <run dir> --scalar train/bc_pretrain_loss   # any logged scalar by frames
+    python -m mmtorchrl.cli.runlog outputs/multirun/<time> --plot  # + sweep_curves.png: every run's evaluations
 
 Every training run draws learning_curve.png into its run dir when it ends (train.py; needs
 train.logger.tensorboard=true), from the same events, so a resumed run's figure covers all of it.
@@ -17,15 +17,12 @@ collection, updates, evaluations, checkpoints. A resumed run's pause shows as a 
 """
 from __future__ import annotations
 
-import argparse
 import logging
 import math
 import re
-import sys
 from pathlib import Path
 
-from ..cli import checked
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 def _events(run_dir):
@@ -236,53 +233,3 @@ def sweep_curves(sweep_dir, path=None) -> Path:
     fig.tight_layout()
     return save_figure(fig, path or Path(sweep_dir) / "sweep_curves.png")
 
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.agents.runlog", description=__doc__.split("\n\n")[0])
-    ap.add_argument("run_dir")
-    ap.add_argument("--first", type=checked("[0,1]"), default=None,
-                    help="also print the first evaluation reaching this success (a fraction; one run only)")
-    ap.add_argument("--plot", action="store_true", help="(re)draw <run dir>/learning_curve.png (a sweep: "
-                    "<sweep dir>/sweep_curves.png)")
-    ap.add_argument("--scalar", default=None, help="print this logged TensorBoard scalar by frames instead "
-                    "(e.g. train/bc_pretrain_loss)")
-    a = ap.parse_args(argv)
-    one_run = (Path(a.run_dir) / "tb").is_dir()
-    is_run = one_run or (Path(a.run_dir) / "checkpoints").is_dir()  # a sweep dir holds run folders, not checkpoints/
-    try:
-        if is_run and not one_run:  # a run trained with train.logger.tensorboard=false: the run-dir message
-            _events(a.run_dir)
-        if not one_run and a.first is not None:
-            raise ConfigError("--first: for one run dir (a sweep's table has a row per run; give one of its runs)")
-        if a.scalar is not None:
-            print(scalar_table(a.run_dir, a.scalar))
-            return 0
-        if a.plot and one_run:
-            print(learning_curve(a.run_dir))
-        if not one_run and Path(a.run_dir).is_dir():
-            print("eval success by frames\n\n" + sweep_table(a.run_dir))
-            if a.plot:
-                print(sweep_curves(a.run_dir))
-            return 0
-        hist = eval_history(a.run_dir)
-        if not hist:
-            raise ConfigError(f"run dir: {a.run_dir} logged no evaluations yet (train.eval.every_frames, or the run "
-                              f"has not reached its first one)")
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    timed = any("window_rate" in h for h in hist)
-    print("| frames | wall-clock / min | eval success | mean arrival / τ |" + (" in window |\n" if timed else "\n") +
-          "|---|---|---|---|" + ("---|" if timed else ""))
-    for h in hist:
-        print(f"| {h['frames']} | {h['seconds'] / 60:.1f} | {h['success_rate']:.2f} | {h['mean_arrival_time']:.2f} |" +
-              (f" {h.get('window_rate', math.nan):.2f} |" if timed else ""))
-    if a.first is not None:
-        h = first_reaching(hist, a.first)
-        print(f"\nfirst evaluation with success >= {a.first:.2f}: " +
-              (f"{h['frames']} frames, {h['seconds'] / 60:.1f} min" if h else "none"))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

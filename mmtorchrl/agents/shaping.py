@@ -22,7 +22,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 SHAPINGS = ("none", "distance")
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
-import shlex
 import random
+import shlex
 import signal
 import sys
 import threading
@@ -22,24 +22,27 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from ..cli import reused_run_dir
-from ..config_rules import TRAIN_RULES, check_config
-from ..envs.worlds import min_distance_or_threshold
-from ..factories import make_env
-from ..physics.motors import ConfigError
-from ..physics.obstacles import set_num_threads
-from .checkpoint import (finite_state, load_checkpoint, load_replay_state, remove_stale_temporaries, replay_state,
-                         rng_state, save_checkpoint, set_rng_state, target_actor_weights)
-from .curriculum import DistanceCurriculum
-from .evaluation import FixedEvalSet, policy_map_figure
-from .factories import (
+from mmtorchrl.agents.checkpoint import (
+    finite_state,
+    load_checkpoint,
+    load_replay_state,
+    remove_stale_temporaries,
+    replay_state,
+    reused_run_dir,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+    target_actor_weights,
+)
+from mmtorchrl.agents.curriculum import DistanceCurriculum
+from mmtorchrl.agents.factories import (
     make_actor_critic,
     make_bc_buffer,
     make_collector,
     make_demo_policy,
     make_demonstrator,
-    make_labelled_policy,
     make_exploration_policy,
+    make_labelled_policy,
     make_loss,
     make_net_config,
     make_optimizer,
@@ -48,7 +51,13 @@ from .factories import (
     make_train_env,
     replay_keys,
 )
-from .shaping import make_shaping
+from mmtorchrl.agents.selection import FixedEvalSet, policy_map_figure
+from mmtorchrl.agents.shaping import make_shaping
+from mmtorchrl.config_rules import TRAIN_RULES, check_config
+from mmtorchrl.envs.factory import make_env
+from mmtorchrl.envs.worlds import min_distance_or_threshold
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.obstacles import set_num_threads
 
 # default curriculum decay in episodes: the paper's 5000 / 20000 (translator) scaled down 5x for CPU budgets
 CURRICULUM_T_D = {"full_control": 1000.0, "rotor": 1000.0, "translator": 4000.0}
@@ -528,7 +537,7 @@ class Trainer:
         """learning_curve.png (from the run's TensorBoard events, so all of a resumed run) and
         policy_map.png (the final actor) in the run dir. A figure that fails to draw costs a warning,
         not the finished run."""
-        from .runlog import learning_curve, save_figure
+        from mmtorchrl.agents.runlog import learning_curve, save_figure
 
         try:
             learning_curve(self.run_dir)

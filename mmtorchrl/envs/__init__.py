@@ -1,7 +1,11 @@
-"""Environments: MotorEnv (TorchRL), tasks/rewards, worlds."""
-from .motor_env import DEFAULT_MAX_STEPS, MotorEnv
-from .tasks import TASKS, TaskSpec, goal_outcome
-from .worlds import WORLDS, make_obstacle_map, sample_start_goal
+"""Environments: MotorEnv (TorchRL specs wired to the physics kernels), tasks and rewards, worlds,
+`make_env` from the Hydra config, the gymnasium wrapper and rollouts."""
+from mmtorchrl._lazy import lazy_exports
 
-__all__ = ["MotorEnv", "DEFAULT_MAX_STEPS", "TASKS", "TaskSpec", "goal_outcome", "WORLDS", "make_obstacle_map",
-           "sample_start_goal"]
+_EXPORTS = {"MotorEnv": "mmtorchrl.envs.motor_env", "DEFAULT_MAX_STEPS": "mmtorchrl.envs.motor_env",
+            "TASKS": "mmtorchrl.envs.tasks", "TaskSpec": "mmtorchrl.envs.tasks", "goal_outcome": "mmtorchrl.envs.tasks",
+            "WORLDS": "mmtorchrl.envs.worlds", "make_obstacle_map": "mmtorchrl.envs.worlds",
+            "sample_start_goal": "mmtorchrl.envs.worlds", "make_env": "mmtorchrl.envs.factory",
+            "rollout": "mmtorchrl.envs.rollout", "start_state": "mmtorchrl.envs.rollout"}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = list(_EXPORTS)

@@ -45,9 +45,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from tensordict import TensorDict
 
-from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, DEFAULT_R, ConfigError
-from ..physics.sensor import local_target
-from .motor_env import MotorEnv
+from mmtorchrl.envs.motor_env import MotorEnv
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, DEFAULT_R
+from mmtorchrl.physics.sensor import local_target
 
 OBS_MODES = ("heading", "target")
 POSITION_BOUND = 1e6  # declared bound of achieved/desired goal coordinates (in a)
@@ -359,7 +360,7 @@ class MotorVectorEnv(VectorEnv):
 
 def make_gym_env(cfg, obs_mode: str = "heading", include_sensor: bool | None = None, **overrides) -> MotorGymEnv:
     """MotorGymEnv on `mmtorchrl.make_env(cfg, num_envs=1, **overrides)` (the Hydra config's env)."""
-    from ..factories import make_env
+    from mmtorchrl.envs.factory import make_env
 
     return MotorGymEnv(obs_mode, include_sensor, env=make_env(cfg, **{**overrides, "num_envs": 1}))
 
@@ -367,7 +368,7 @@ def make_gym_env(cfg, obs_mode: str = "heading", include_sensor: bool | None = N
 def make_vector_env(cfg, num_envs: int | None = None, obs_mode: str = "heading", include_sensor: bool | None = None,
                     autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **overrides) -> MotorVectorEnv:
     """MotorVectorEnv on one `mmtorchrl.make_env(cfg, ...)` (num_envs defaults to cfg.env.num_envs)."""
-    from ..factories import make_env
+    from mmtorchrl.envs.factory import make_env
 
     if num_envs is not None:
         overrides["num_envs"] = num_envs

@@ -13,23 +13,23 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from ..config_rules import check_value
-from ..physics.integrators import free_space_step
-from ..physics.maps import ObstacleMap
-from ..physics.motors import (
+from mmtorchrl.config_rules import check_value
+from mmtorchrl.envs.tasks import TaskSpec, goal_outcome
+from mmtorchrl.envs.worlds import make_obstacle_map, min_distance_or_threshold, sample_start_goal, world_size
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.integrators import free_space_step
+from mmtorchrl.physics.maps import ObstacleMap
+from mmtorchrl.physics.motors import (
     ACTION_DIMS,
     ACTION_HIGH,
     ACTION_LOW,
     ACTION_NAMES,
-    ConfigError,
     MotorParams,
     action_to_controls,
     make_motor_params,
 )
-from ..physics.obstacles import channel_step
-from ..physics.sensor import sensor_crop
-from .tasks import TaskSpec, goal_outcome
-from .worlds import make_obstacle_map, min_distance_or_threshold, sample_start_goal, world_size
+from mmtorchrl.physics.obstacles import channel_step
+from mmtorchrl.physics.sensor import sensor_crop
 
 DEFAULT_MAX_STEPS = {"full_control": 100, "rotor": 100, "translator": 500}
 _UNSET = object()
@@ -236,7 +236,7 @@ class MotorEnv(EnvBase):
             if not torch.isfinite(pose).all():
                 raise ConfigError("reset: given pose contains NaN or inf")
             if self._omap is not None:
-                from ..physics.obstacles import is_valid_position
+                from mmtorchrl.physics.obstacles import is_valid_position
 
                 bad = ~is_valid_position(self._omap, pose[:, :2])
                 if bad.any():

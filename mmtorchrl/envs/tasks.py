@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import torch
 
-from ..config_rules import check_value
-from ..physics.motors import ConfigError
-from ..physics.sensor import local_target
+from mmtorchrl.config_rules import check_value
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.sensor import local_target
 
 TASKS = ("navigation", "localization", "timed_arrival")
 

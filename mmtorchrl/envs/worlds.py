@@ -5,8 +5,8 @@ import math
 
 import torch
 
-from ..physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
 
 WORLDS = ("free_space", "square_channel", "cross_channel")
 

@@ -1,6 +1,7 @@
-"""Evaluation: rendering, protocols, baselines, figures."""
-from .baselines import BaselineParams, BaselinePolicy, GeodesicPlanner, make_baseline, parse_baseline
-from .render import draw_world, render_trajectories
+"""Evaluation: the paper's protocols for any controllers, their statistics, tables and figures."""
+from mmtorchrl._lazy import lazy_exports
 
-__all__ = ["BaselineParams", "BaselinePolicy", "GeodesicPlanner", "draw_world", "make_baseline", "parse_baseline",
-           "render_trajectories"]
+_EXPORTS = {"draw_world": "mmtorchrl.eval.render", "render_trajectories": "mmtorchrl.eval.render",
+            "evaluate": "mmtorchrl.eval.runner"}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = list(_EXPORTS)

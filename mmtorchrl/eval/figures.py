@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 
-from .render import draw_world
+from mmtorchrl.eval.render import draw_world
 
 DPI = 100
 

@@ -2,7 +2,7 @@
 
 A policy is anything with `policy(td) -> td` writing td["action"] and a `.meta` dict: a trained
 checkpoint or shipped name (`mmtorchrl.load_policy`) or a classical baseline
-(`baseline[:kind][@motor[_R<r>]]`, see `mmtorchrl.eval.baselines`). Each protocol runs all of its
+(`baseline[:kind][@motor[_R<r>]]`, see `mmtorchrl.controllers.baselines`). Each protocol runs all of its
 runs as one MotorEnv batch, returns a results dict of figures, each {label: summary(n, mean,
 std, ci95)}, and writes raw series as CSV and the paper-style figures as PNG (and to TensorBoard)
 through `mmtorchrl.eval.figures`.
@@ -16,22 +16,23 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import torch
-from tensordict import TensorDict
-from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from ..envs import MotorEnv
-from ..config_rules import check_given
-from ..physics.motors import ACTION_NAMES, DEFAULT_R, ConfigError, mirror_action
-from . import figures
-from .baselines import make_baseline, parse_baseline
-from .stats import arrival_summary, proportion, summary
+from mmtorchrl.config_rules import check_given
+from mmtorchrl.controllers.baselines import make_baseline, parse_baseline
+from mmtorchrl.envs import MotorEnv
+from mmtorchrl.envs.rollout import rollout, start_state, steps_for
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.eval import figures
+from mmtorchrl.eval.stats import arrival_summary, proportion, summary
+from mmtorchrl.physics.motors import ACTION_NAMES, DEFAULT_R, mirror_action
 
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories (SPEC)
 FIRST_PASSAGE_GOAL = (14.0, 105.0)  # Fig. 5f, both channels (SPEC: square vs cross over the same 100a)
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
 # worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,
-# transport 30 + k, the cross channel's own trajectory runs 50 + k. mmtorchrl.eval.dp_channel's
+# transport 30 + k, the cross channel's own trajectory runs 50 + k. mmtorchrl.controllers.dp_channel's
 # transport check uses the same.
 CHANNEL_SEED_INDEX = {"square_channel": 0, "cross_channel": 1}
 # Seed offsets of the Fig. 4c runs, by the value of lambda (not its position in
@@ -61,7 +62,7 @@ class PolicyEntry:
 def load_learned(spec: str, device):
     """mmtorchrl.load_policy, imported lazily so the baselines work without the training stack."""
     try:
-        from .. import load_policy
+        from mmtorchrl.agents.checkpoint import load_policy
     except ImportError as e:
         raise ConfigError(f"policy {spec!r}: mmtorchrl.load_policy is unavailable ({e}); "
                           "use a baseline: baseline[:kind][@motor[_R<r>]]") from None
@@ -87,7 +88,7 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
             k = kind_override or _kind
             dp = None
             if k == "dp" and dp_params:
-                from .dp import DPSettings
+                from mmtorchrl.controllers.dp import DPSettings
 
                 dp = DPSettings.resolve(env.task.name, env.params, **dp_params)
             return make_baseline(env, k, dp_settings=dp, **params)
@@ -111,8 +112,8 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
 def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) -> list:
     if isinstance(specs, str):
         specs = [specs]
-    from .baselines import BaselineParams
-    from .dp import DPSettings
+    from mmtorchrl.controllers.dp import DPSettings
+    from mmtorchrl.controllers.params import BaselineParams
 
     check_given(DPSettings, dp_params or {}, "dp")
     check_given(BaselineParams, baseline_params or {}, "baseline")
@@ -146,51 +147,6 @@ def make_env_for(entry: PolicyEntry, st: Settings, n: int, world="free_space", t
                     periodic=periodic, sensor_size=int(m.get("W") or 30), T_c=T_c, backend=st.backend)
 
 
-def start_state(env, pose, goal) -> TensorDict:
-    n, dev = env.num_envs, env.device
-    pose = torch.as_tensor(pose, dtype=torch.float32, device=dev).reshape(-1, 3).expand(n, 3).clone()
-    goal = torch.as_tensor(goal, dtype=torch.float32, device=dev).reshape(-1, 2).expand(n, 2).clone()
-    return env.reset(TensorDict(pose=pose, desired_goal=goal, batch_size=[n], device=dev), set_state=True)
-
-
-@torch.no_grad()
-def rollout(env, policy, td, steps: int, record_every: int | None = 1, stop_on_arrival=False,
-            on_step=None, desc: str | None = None, progress=True):
-    """Run `steps` control steps from reset tensordict `td`. Returns dict(poses (T', N, 3) on CPU
-    recorded every `record_every` steps (incl. the start; None: not recorded), times (T',),
-    first_arrival (N,) = first time |r - r_T| < threshold (NaN if never), final td)."""
-    from tqdm.auto import tqdm
-
-    n, t_c = env.num_envs, env.params.t_c
-    thr = env.task.threshold
-    goal = td.get("desired_goal")
-    first = torch.full((n,), float("nan"), device=env.device)
-    poses, times = [], []
-    if record_every:
-        poses.append(td.get("pose").cpu())
-        times.append(0.0)
-    bar = tqdm(range(steps), desc=desc, leave=False, disable=not progress, mininterval=1.0)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for k in bar:
-            td = step_mdp(env.step(policy(td)), keep_other=False)
-            pose = td.get("pose")
-            d = (pose[:, :2] - goal).norm(dim=-1)
-            first = torch.where(torch.isnan(first) & (d < thr), (k + 1) * t_c, first)
-            if on_step is not None:
-                on_step(k, td, d)
-            if record_every and (k + 1) % record_every == 0:
-                poses.append(pose.cpu())
-                times.append((k + 1) * t_c)
-            if stop_on_arrival and not bool(torch.isnan(first).any()):
-                break
-    bar.close()
-    out = dict(first_arrival=first.cpu(), td=td)
-    if record_every:
-        out["poses"] = torch.stack(poses, 0)
-        out["times"] = torch.tensor(times)
-    return out
-
-
 class PeriodOccupancy:
     """Where in one period of a periodic channel the motors spend their time: control steps per
     cell (x row, y column mod period), accumulated at every step of a rollout (pass it as on_step).
@@ -213,10 +169,6 @@ class PeriodOccupancy:
         if not float(distance) > 0:
             return torch.full((self.period,), float("nan"), dtype=torch.float64)
         return (self.counts.sum(0) * float(t_c) / (float(distance) / self.period)).cpu()
-
-
-def steps_for(duration: float, t_c: float = 0.1) -> int:
-    return max(1, int(round(float(duration) / t_c)))
 
 
 def write_csv(path, header, rows):

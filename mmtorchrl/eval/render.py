@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 def _np(a):

@@ -16,7 +16,7 @@ import math
 
 import torch
 
-from .motors import MotorParams
+from mmtorchrl.physics.motors import MotorParams
 
 TWO_PI = 2.0 * math.pi
 

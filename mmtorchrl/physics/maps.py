@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 CONTACT = 2.0  # centre-to-centre distance at which motor (radius a) touches a pixel sphere (radius a)
 CUTOFF = 2.5  # Eq. 7 force cut-off (exp(-16) beyond)

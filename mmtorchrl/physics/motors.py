@@ -9,6 +9,8 @@ from dataclasses import dataclass, replace
 
 import torch
 
+from mmtorchrl.errors import ConfigError
+
 MOTOR_TYPES = ("full_control", "rotor", "translator")
 ACTION_DIMS = {"full_control": 2, "rotor": 1, "translator": 1}
 ACTION_NAMES = {"full_control": ("w'", "v'"), "rotor": ("w'",), "translator": ("v'",)}  # the components, in order
@@ -20,10 +22,6 @@ DEFAULT_D_T = 1.33  # a^2/tau, Stokes-Einstein for a 1 um sphere
 # conf/motor/*.yaml's R: what train.py, evaluate.py's baselines and the gym ids use when none is given
 # (MotorEnv / make_motor_params with R=None: 1.0 for every motor)
 DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
-
-
-class ConfigError(ValueError):
-    """A bad user-facing value: the message is one line naming the field and what is allowed."""
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 
-from .integrators import draw_noise, free_space_path, orientation_path, wrap_angle
-from .maps import CONTACT, CUTOFF, ObstacleMap
-from .motors import MotorParams
+from mmtorchrl.physics.integrators import draw_noise, free_space_path, orientation_path, wrap_angle
+from mmtorchrl.physics.maps import CONTACT, CUTOFF, ObstacleMap
+from mmtorchrl.physics.motors import MotorParams
 
 B_PP = 2.2974  # kT/a
 KAPPA = 1.0 / 0.030  # 1/(30 nm) in units of a = 1 um

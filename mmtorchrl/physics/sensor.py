@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import torch
 
-from .maps import ObstacleMap
+from mmtorchrl.physics.maps import ObstacleMap
 
 
 def sensor_offsets(W: int, device=None, dtype=torch.float32):
@@ -23,7 +23,7 @@ def sensor_offsets(W: int, device=None, dtype=torch.float32):
 def sensor_crop(omap: ObstacleMap, pose: torch.Tensor, W: int = 30, backend: str = "auto") -> torch.Tensor:
     """(N, 3) poses -> (N, 1, W, W) uint8 crops, for the whole batch without a Python loop
     (one gather in torch; a compiled loop with the same arithmetic on CPU with numba)."""
-    from .obstacles import sensor_crop_numba, use_numba
+    from mmtorchrl.physics.obstacles import sensor_crop_numba, use_numba
 
     if use_numba(pose.device, backend):
         return sensor_crop_numba(omap, pose, W)

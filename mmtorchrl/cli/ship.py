@@ -1,8 +1,8 @@
 """Ship a trained policy: copy the policy part of a checkpoint into mmtorchrl/pretrained/<name>.pt.
 
-    python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control
-    python -m mmtorchrl.ship outputs/<run>/checkpoints/best.pt free_full_control --force   # replace it
-    python -m mmtorchrl.ship <run>/checkpoints/best.pt free_full_control --actor target --mirror
+    python -m mmtorchrl.cli.ship outputs/<run>/checkpoints/best.pt free_full_control
+    python -m mmtorchrl.cli.ship outputs/<run>/checkpoints/best.pt free_full_control --force   # replace it
+    python -m mmtorchrl.cli.ship <run>/checkpoints/best.pt free_full_control --actor target --mirror
         # the Polyak-averaged target actor, made mirror-symmetric (see export_policy)
 
 `--out PATH` writes the file there instead (a variant to evaluate before shipping it).
@@ -19,12 +19,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from .agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy, load_checkpoint
-from .physics.motors import ConfigError
+from mmtorchrl.agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy, load_checkpoint
+from mmtorchrl.errors import ConfigError
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.ship", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.cli.ship", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", help="checkpoint file or run dir")
     ap.add_argument("name", help="pretrained name (file mmtorchrl/pretrained/<name>.pt)")
     ap.add_argument("--force", action="store_true", help="replace an already shipped policy of that name")

@@ -1,4 +1,4 @@
-"""Environment demo: `python -m mmtorchrl.demo [motor] [world]`.
+"""Environment demo: `python -m mmtorchrl.cli.draw [motor] [world]`.
 
 Drives a few motors with a simple steer-to-target rule in the chosen world and writes
 outputs/demo/<motor>_<world>.png. A quick check that the simulator, sensor and renderer work.
@@ -10,9 +10,9 @@ import sys
 
 import torch
 
-from .envs import MotorEnv
-from .factories import world_tag
-from .eval.render import render_trajectories
+from mmtorchrl.envs import MotorEnv
+from mmtorchrl.envs.factory import world_tag
+from mmtorchrl.eval.render import render_trajectories
 
 
 def steer_action(td, motor: str) -> torch.Tensor:
@@ -31,7 +31,7 @@ def steer_action(td, motor: str) -> torch.Tensor:
 def main(argv=None):
     import argparse
 
-    p = argparse.ArgumentParser(prog="python -m mmtorchrl.demo", description=__doc__.splitlines()[2].strip() + " "
+    p = argparse.ArgumentParser(prog="python -m mmtorchrl.cli.draw", description=__doc__.splitlines()[2].strip() + " "
                                 + " ".join(x.strip() for x in __doc__.splitlines()[3:4]))
     p.add_argument("motor", nargs="?", default="full_control", help="full_control (default), rotor or translator")
     p.add_argument("world", nargs="?", default="square_channel",
@@ -66,6 +66,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    from .cli import one_line_main
+    from mmtorchrl.cli.common import one_line_main
 
     one_line_main(main)

@@ -1,7 +1,7 @@
 """Factories that build package objects from the Hydra config."""
 from __future__ import annotations
 
-from .physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 def _get(cfg, path: str, default=...):
@@ -24,7 +24,7 @@ def world_tag(name) -> str:
     resolver `${world_tag:${world.name}}` of conf/config.yaml's run dirs."""
     import re
 
-    from .envs.worlds import is_map_path
+    from mmtorchrl.envs.worlds import is_map_path
 
     name = str(name)
     if is_map_path(name):
@@ -47,7 +47,7 @@ def make_env(cfg, **overrides):
 
     `overrides` replace MotorEnv keyword arguments (e.g. num_envs=1 for an evaluation env).
     """
-    from .envs import MotorEnv
+    from mmtorchrl.envs import MotorEnv
 
     kw = dict(
         motor=_get(cfg, "motor.name"),

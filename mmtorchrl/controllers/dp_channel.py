@@ -1,5 +1,5 @@
 """Transport ceiling in an unbounded (periodic) channel: average-reward dynamic programming over
-the motor's pose in one period of the channel (`python -m mmtorchrl.eval.dp --task channel_transport`).
+the motor's pose in one period of the channel (`python -m mmtorchrl.cli.dp --task channel_transport`).
 
 Fig. 5e measures how far a motor gets along the channel axis +y in 50 tau. In the periodic channel
 the problem is the same in every period, so its state is the pose (x, y mod P, theta) in one period
@@ -33,12 +33,13 @@ from dataclasses import dataclass
 
 import torch
 
-from ..config_rules import check_dataclass
-from ..physics.integrators import standard_normal
-from ..physics.maps import CONTACT
-from ..physics.motors import ConfigError, action_to_controls
-from ..physics.obstacles import channel_step
-from .dp import action_grid
+from mmtorchrl.config_rules import check_dataclass
+from mmtorchrl.controllers.dp import action_grid
+from mmtorchrl.errors import ConfigError
+from mmtorchrl.physics.integrators import standard_normal
+from mmtorchrl.physics.maps import CONTACT
+from mmtorchrl.physics.motors import action_to_controls
+from mmtorchrl.physics.obstacles import channel_step
 
 
 def channel_outcomes(pose, actions, noise, motor: str, params, omap, backend: str = "auto") -> torch.Tensor:
@@ -190,32 +191,13 @@ class ChannelDPPolicy(torch.nn.Module):
         return td
 
 
-def channel_transport_check(motor: str, R, world: str, settings: ChannelDPSettings, runs: int = 100,
-                            duration: float = 50.0, seed: int = 0, progress: bool = False):
-    """The DP's ceiling, and the transport its controller achieves on the Fig. 5e protocol: `runs`
-    motors from (14, 5, 0) in the periodic channel for `duration` tau, env seed as `evaluate.py`'s
-    (seed + 30 for the square channel, + 31 for the cross channel)."""
-    from ..envs import MotorEnv
-    from .protocols import CHANNEL_SEED_INDEX, rollout, start_state, steps_for
-
-    if world not in CHANNEL_DP_WORLDS:
-        raise ConfigError(f"channel dp: world {world!r}; allowed: {', '.join(CHANNEL_DP_WORLDS)}")
-    env = MotorEnv(motor=motor, R=R, world=world, periodic=True, num_envs=runs, max_steps=None,
-                   seed=seed + 30 + CHANNEL_SEED_INDEX[world])
-    dp = ChannelTransportDP(env, settings, progress)
-    td = start_state(env, torch.tensor([14.0, 5.0, 0.0]), torch.tensor([14.0, 1005.0]))
-    r = rollout(env, ChannelDPPolicy(dp), td, steps_for(duration), record_every=None, progress=progress)
-    y = (r["td"]["pose"][:, 1] - 5.0) / (duration * env.params.v_max)
-    return dp, float(y.mean()), 1.96 * float(y.std()) / math.sqrt(runs)
-
-
 _SOLVED: dict = {}  # solved tables by (motor, params, world, settings, backend): one solve per process
 
 
 def solved_channel_dp(env, settings: ChannelDPSettings = ChannelDPSettings(), progress: bool = False):
     """ChannelTransportDP of `env`'s motor and noise in the periodic version of its channel (solved
     once per process for each motor, noise, world and settings)."""
-    from ..envs import MotorEnv
+    from mmtorchrl.envs import MotorEnv
 
     if env.world not in CHANNEL_DP_WORLDS:
         raise ConfigError(f"baseline:dp in a map: world {env.world!r} has no periodic version; allowed: "

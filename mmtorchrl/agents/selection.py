@@ -6,8 +6,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from ..envs.worlds import min_distance_or_threshold, sample_start_goal
-from ..physics.motors import ACTION_NAMES
+from mmtorchrl.envs.worlds import min_distance_or_threshold, sample_start_goal
+from mmtorchrl.physics.motors import ACTION_NAMES
 
 
 class FixedEvalSet:

@@ -1,8 +1,8 @@
 """Markdown tables of the figures in evaluate.py's results.json files.
 
-    python -m mmtorchrl.eval.table outputs/evaluate/<run>            # every experiment of a run
-    python -m mmtorchrl.eval.table outputs/evaluate/<run>/free_space/results.json
-    python -m mmtorchrl.eval.table outputs/evaluate/<run> --period   # + channels: tau per column of a period
+    python -m mmtorchrl.cli.table outputs/evaluate/<run>            # every experiment of a run
+    python -m mmtorchrl.cli.table outputs/evaluate/<run>/free_space/results.json
+    python -m mmtorchrl.cli.table outputs/evaluate/<run> --period   # + channels: tau per column of a period
 
 One row per figure and policy: n (and how many runs never arrived), mean [95% CI] and, where the
 figure has them, its extras (lambda of Fig. 4c, early / on-time / arrived fractions of Fig. 6d; for
@@ -12,13 +12,11 @@ docs/RESULTS.md is built from this output.
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import json
-import sys
 from pathlib import Path
 
-from ..physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 def _fmt(x, digits=3):
@@ -100,21 +98,6 @@ def period_tables(csv_path: Path) -> str:
     return "\n".join(out)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.eval.table", description="Markdown tables of evaluate.py results")
-    ap.add_argument("paths", nargs="+", type=Path, help="evaluate run dirs or results.json files")
-    ap.add_argument("--period", action="store_true",
-                    help="also print the channels protocol's channel_period.csv (tau per column of a period)")
-    a = ap.parse_args(argv)
-    try:
-        for p in a.paths:
-            _print_tables(p, a.period)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
 def _print_tables(p: Path, period: bool):
     """The tables of every results.json at `p` (a run dir or the file itself), markdown on stdout."""
     for f in result_files(p):
@@ -129,6 +112,3 @@ def _print_tables(p: Path, period: bool):
         elif period:
             print(f"\n(--period: no channel_period.csv beside {f}; the channels experiment writes it)")
 
-
-if __name__ == "__main__":
-    sys.exit(main())

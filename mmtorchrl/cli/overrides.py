@@ -1,26 +1,11 @@
-"""Command-line helpers shared by train.py and evaluate.py."""
+"""Checks of train.py / evaluate.py command lines before Hydra starts, and the command line of a resume."""
 from __future__ import annotations
 
-import functools
 import os
 import sys
+from pathlib import Path
 
-from .physics.motors import ConfigError
-
-
-def one_line_errors(fn):
-    """Turn a ConfigError (bad user input) into one line on stderr and exit status 2, instead of a
-    traceback. Apply it under @hydra.main so Hydra's own config errors keep their messages."""
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except ConfigError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            raise SystemExit(2) from None
-
-    return wrapper
+from mmtorchrl.agents.checkpoint import reused_run_dir
 
 
 def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None) -> None:
@@ -74,7 +59,7 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 unknown = [p for p in picked if p not in options and p != "null"]
                 if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
                     allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
-                    from .envs.worlds import is_map_path
+                    from mmtorchrl.envs.worlds import is_map_path
 
                     hint = f" (a map file: world=map world.name={unknown[0]})" if key == "world" and is_map_path(
                         unknown[0]) else ""
@@ -128,13 +113,6 @@ def _key_paths(node, prefix: str = "") -> list[str]:
     return out
 
 
-def reused_run_dir(where, key: str = "hydra.run.dir") -> str:
-    """The one-line refusal of a fresh run into a dir that holds checkpoints (this module's check
-    before Hydra starts, and the Trainer's for runs built without train.py)."""
-    return (f"{key}: {str(where)!r} already holds a run's checkpoints; resume={where} continues that run, "
-            f"or choose another {key}")
-
-
 def check_run_dir(argv: list[str] | None = None) -> None:
     """Exit with one line (status 2) before Hydra starts when a fresh run (no `resume=`) names a
     `hydra.run.dir` that already holds `checkpoints/last.pt`, or a multirun names a `hydra.sweep.dir`
@@ -171,39 +149,6 @@ def check_run_dir(argv: list[str] | None = None) -> None:
             raise SystemExit(2)
 
 
-def checked(rule: str):
-    """An argparse `type=` for a number within `rule` (a config_rules KINDS key: "int>=1", ">0", ...):
-    argparse then answers a bad value with its usage and one `error:` line naming the flag."""
-    import argparse
-
-    from .config_rules import KINDS, check_value
-
-    def parse(text):
-        try:
-            value = float(text)
-            value = int(value) if KINDS[rule][0] and value.is_integer() else value
-            check_value("value", value, rule)
-        except (ValueError, ConfigError):
-            raise argparse.ArgumentTypeError(f"must be {KINDS[rule][2]}, got {text!r}") from None
-        return value
-
-    parse.__name__ = rule
-    return parse
-
-
-def one_line_main(main, argv=None):
-    """Run a command's `main(argv)` under `one_line_errors`: bad input (a ConfigError, or a Hydra error
-    from overrides passed through) becomes one `error:` line on stderr and exit status 2."""
-    from hydra.errors import HydraException
-
-    try:
-        wrapped = one_line_errors(main)
-        return wrapped(argv) if argv is not None else wrapped()
-    except HydraException as exc:
-        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        raise SystemExit(2) from None
-
-
 def _launch_keys(parsed) -> tuple:
     return parsed.key_or_group, parsed.package
 
@@ -215,7 +160,7 @@ def _saved_overrides(path) -> tuple[list[str], "Path | None"]:
 
     from omegaconf import OmegaConf
 
-    from .agents.checkpoint import load_checkpoint
+    from mmtorchrl.agents.checkpoint import load_checkpoint
 
     ck = load_checkpoint(path, mmap=True)
     source = Path(ck["path"]).resolve()

@@ -2,8 +2,8 @@
 or whose random state holds numpy objects into mmtorchrl's current form (tensors and plain values
 only), which loads without unpickling anything.
 
-    python -m mmtorchrl.convert outputs/<run>/checkpoints/last.pt --trust            # in place
-    python -m mmtorchrl.convert old.pt --out new.pt --trust
+    python -m mmtorchrl.cli.convert outputs/<run>/checkpoints/last.pt --trust            # in place
+    python -m mmtorchrl.cli.convert old.pt --out new.pt --trust
 
 Reading the old file unpickles it, which can run code that the file carries: only convert files
 that you or someone you trust wrote. Without --trust nothing is read.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .physics.motors import ConfigError
+from mmtorchrl.errors import ConfigError
 
 
 def convert(src, dest=None) -> Path:
@@ -21,7 +21,7 @@ def convert(src, dest=None) -> Path:
     import numpy as np
     import torch
 
-    from .agents.checkpoint import FORMAT, _resolve, load_checkpoint, save_checkpoint
+    from mmtorchrl.agents.checkpoint import FORMAT, _resolve, load_checkpoint, save_checkpoint
 
     src = _resolve(src)
     try:
@@ -51,7 +51,7 @@ def convert(src, dest=None) -> Path:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.convert", description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog="python -m mmtorchrl.cli.convert", description=__doc__.split("\n\n")[0],
                                  epilog="Only convert checkpoints from a trusted source: reading one unpickles it.")
     ap.add_argument("checkpoint", help="the old checkpoint file (or its run dir)")
     ap.add_argument("--out", default=None, help="where to write the converted file (default: in place)")
@@ -64,6 +64,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    from .cli import one_line_main
+    from mmtorchrl.cli.common import one_line_main
 
     one_line_main(main)

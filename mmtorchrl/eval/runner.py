@@ -9,9 +9,9 @@ from dataclasses import asdict, replace
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ..config_rules import EVALUATE_RULES, check_config
-from .baselines import BaselineParams
-from .protocols import Settings, experiment_names, resolve_policies, run_experiment
+from mmtorchrl.config_rules import EVALUATE_RULES, check_config
+from mmtorchrl.controllers.params import BaselineParams
+from mmtorchrl.eval.protocols import Settings, experiment_names, resolve_policies, run_experiment
 
 
 def _clean(x):
