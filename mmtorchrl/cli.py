@@ -5,7 +5,7 @@ import functools
 import os
 import sys
 
-from .physics.motors import ConfigError
+from .physics.motors import ConfigError, shown
 
 
 def one_line_errors(fn):
@@ -23,7 +23,7 @@ def one_line_errors(fn):
     return wrapper
 
 
-def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None) -> None:
+def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None):
     """Exit with one line on stderr (status 2) for a command line that Hydra would refuse with a
     message of several lines (its options, search path, grammar link): an option that a config
     group does not have (`motor=hovercraft`, `-m world=square_channel,foo`), a key the config does
@@ -32,7 +32,9 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
     it rather than clearing it (`'collector.demo_baseline_params={}'` kept a recipe's rule). Call it
     before the @hydra.main function. Group options come from Hydra's config repository over
     `config_dir` (plugins' groups such as hydra/launcher included); keys from composing
-    `config_name` with the overrides (the first value of each sweep). Anything else is left to Hydra."""
+    `config_name` with the overrides (the first value of each sweep). Anything else is left to Hydra.
+    Returns that composed config (what the script's main gets, less Hydra's node), or None where it
+    left the command line to Hydra."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -43,23 +45,29 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
         print(f"error: {msg}", file=sys.stderr)
         raise SystemExit(2)
 
-    args = [a for a in (sys.argv[1:] if argv is None else argv) if "=" in a and not a.startswith("-")]
+    args = [a for a in (sys.argv[1:] if argv is None else argv)
+            if ("=" in a or a.startswith("~")) and not a.startswith("-")]  # ~key: a delete needs no value
     parser, overrides = OverridesParser.create(), []
     for a in args:
         try:
             overrides += parser.parse_overrides([a])
-        except OverrideParseException as exc:
-            why = str(exc).splitlines()[0]
-            fail(f"{a}: malformed override ({why}); grammar: https://hydra.cc/docs/advanced/override_grammar/basic/")
+        except (OverrideParseException, ValueError) as exc:  # ValueError: a number of over 4300 digits
+            why = _cut(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+            fail(f"{_cut(a)}: malformed override ({why}); "
+                 f"grammar: https://hydra.cc/docs/advanced/override_grammar/basic/")
         except HydraException:
-            return
+            return None
     if not overrides:
-        return
+        return None
     with initialize_config_dir(config_dir=os.path.abspath(config_dir), version_base=None):
         loader = GlobalHydra.instance().config_loader()
         single, groups = [], []  # one value per override (the first of a sweep), and the group picks
         for ovr in overrides:
-            key, is_group = ovr.key_or_group, loader.repository.group_exists(ovr.key_or_group)
+            key = ovr.key_or_group
+            try:
+                is_group = loader.repository.group_exists(key)
+            except OSError as exc:  # a name too long for a file: Hydra cannot compose with it either
+                fail(f"{_cut(key)}: no such config key or group ({exc.strerror})")
             if ovr.is_sweep_override():
                 if ovr.value_type.name not in ("CHOICE_SWEEP", "SIMPLE_CHOICE_SWEEP", "RANGE_SWEEP"):
                     continue  # glob and interval (optuna) sweeps: no list of values to pick from
@@ -78,7 +86,7 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
 
                     hint = f" (a map file: world=map world.name={unknown[0]})" if key == "world" and is_map_path(
                         unknown[0]) else ""
-                    fail(f"{key}: unknown option {unknown[0]!r}; allowed: {allowed}{hint}")
+                    fail(f"{key}: unknown option {shown(unknown[0])}; allowed: {allowed}{hint}")
                 groups.append(line)
             single.append(line)
         try:
@@ -86,7 +94,7 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
         except ConfigCompositionException as exc:
             missing = getattr(exc.__cause__, "full_key", None)
             if not missing:
-                fail(" ".join(x.strip() for x in str(exc).splitlines() if x.strip()))  # Hydra's lines are sentences
+                fail(_cut(" ".join(x.strip() for x in str(exc).splitlines() if x.strip()), 300))  # Hydra's lines are sentences
             parent = missing.rpartition(".")[0]
             try:
                 node = OmegaConf.select(compose(config_name=config_name, overrides=groups), parent) if parent else None
@@ -100,9 +108,9 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 full = {}
             near = [p for p in _key_paths(full) if p.rpartition(".")[2] == leaf and p != missing]
             hint = f" (did you mean {' or '.join(near[:3])}?)" if near else f" (a new key: +{missing}=...)"
-            fail(f"{missing}: no such config key{keys}{hint}")
+            fail(_cut(f"{missing}: no such config key{keys}{hint}", 300))
         except HydraException:
-            return
+            return None
         if OmegaConf.select(cfg, "world") is not None and OmegaConf.is_missing(cfg.world, "name"):
             fail("world.name: world=map needs the map file: world=map world.name=path/to/map.png (or .npy)")
         for ovr in overrides:  # `key={}` merges into the node instead of clearing it: a silent no-op
@@ -114,6 +122,12 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 fail(f"{ovr.key_or_group}={{}}: Hydra merges it into {ovr.key_or_group} instead of clearing it, so its "
                      f"keys stay ({names}); remove one with ~{ovr.key_or_group}.<key>, or set it: "
                      f"{ovr.key_or_group}.<key>=...")
+    return cfg
+
+
+def _cut(text: str, limit: int = 80) -> str:
+    """Command-line text for a one-line message: a long one cut (a 10 000-character override stays short)."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _key_paths(node, prefix: str = "") -> list[str]:

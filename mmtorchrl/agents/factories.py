@@ -12,7 +12,7 @@ from torchrl.modules import OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
 from ..config_rules import check_given
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, shown
 from .hindsight import RELABEL_KEYS, HindsightRelabeller
 from .networks import Actor, Critic, NetConfig
 
@@ -100,7 +100,7 @@ def make_demonstrator(cfg, env) -> DemoActor:
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
     kind = str(cfg.collector.get("demo_baseline", "auto"))
     if kind not in BASELINE_KINDS:
-        raise ConfigError(f"collector.demo_baseline: unknown baseline kind {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
+        raise ConfigError(f"collector.demo_baseline: unknown baseline kind {shown(kind)}; allowed: {', '.join(BASELINE_KINDS)}")
     params = {k: v for k, v in (cfg.collector.get("demo_baseline_params") or {}).items()
               if v is not None}  # BaselineParams fields (null: the default)
     check_given(BaselineParams, params, "collector.demo_baseline_params")
@@ -112,7 +112,7 @@ def make_demonstrator(cfg, env) -> DemoActor:
         check_given(DPSettings, dp, "collector.demo_dp")
         if kind != "dp" or env.prepared_map is not None:
             raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
-                              f"world=free_space; got demo_baseline={kind!r} in world={env.world!r}; "
+                              f"world=free_space; got demo_baseline={shown(kind)} in world={shown(env.world)}; "
                               f"allowed there: all fields null")
     try:  # the settings' cross-field checks name evaluate's nodes (baseline.*, dp.*): here they are collector's
         if dp:
@@ -244,7 +244,7 @@ def make_loss(cfg, actor, critic, action_spec):
     paper's beta; torchrl's eps = 1 - tau)."""
     a = cfg.agent
     if a.loss not in LOSSES:
-        raise ConfigError(f"agent.loss: unknown loss {a.loss!r}; allowed: {', '.join(LOSSES)}")
+        raise ConfigError(f"agent.loss: unknown loss {shown(a.loss)}; allowed: {', '.join(LOSSES)}")
     if a.loss == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=a.loss_function, delay_actor=True, delay_value=True)
     else:

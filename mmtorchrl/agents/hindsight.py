@@ -17,7 +17,7 @@ from typing import Callable
 import torch
 from tensordict import TensorDictBase
 
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, shown
 
 STRATEGIES = ("future", "final")
 
@@ -42,9 +42,9 @@ class HindsightRelabeller:
     def __init__(self, goal_outcome: Callable, strategy: str = "future", her_ratio: float = 0.8,
                  max_carry: int = 1000, generator: torch.Generator | None = None, with_source: bool = False):
         if strategy not in STRATEGIES:
-            raise ConfigError(f"replay.her_strategy: unknown strategy {strategy!r}; allowed: {', '.join(STRATEGIES)}")
+            raise ConfigError(f"replay.her_strategy: unknown strategy {shown(strategy)}; allowed: {', '.join(STRATEGIES)}")
         if not 0.0 <= her_ratio < 1.0:
-            raise ConfigError(f"replay.her_ratio: fraction of relabelled samples must be in [0, 1), got {her_ratio!r}")
+            raise ConfigError(f"replay.her_ratio: fraction of relabelled samples must be in [0, 1), got {shown(her_ratio)}")
         self.goal_outcome = goal_outcome
         self.strategy = strategy
         self.her_ratio = float(her_ratio)

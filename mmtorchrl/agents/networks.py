@@ -21,7 +21,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..physics.motors import ACTION_DIMS, ConfigError, mirror_action
+from ..physics.motors import ACTION_DIMS, ConfigError, mirror_action, shown
 
 ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
 SENSOR_ENCODERS = ("cnn", "cnn_small", "mlp_sensor")  # encoders that read the sensor image
@@ -103,9 +103,9 @@ class NetConfig:
 
     def __post_init__(self):
         if self.motor not in ACTION_DIMS:
-            raise ConfigError(f"agent.motor: unknown motor {self.motor!r}; allowed: {', '.join(ACTION_DIMS)}")
+            raise ConfigError(f"agent.motor: unknown motor {shown(self.motor)}; allowed: {', '.join(ACTION_DIMS)}")
         if self.encoder not in ENCODERS:
-            raise ConfigError(f"agent.encoder: unknown encoder {self.encoder!r}; allowed: auto, {', '.join(ENCODERS)}")
+            raise ConfigError(f"agent.encoder: unknown encoder {shown(self.encoder)}; allowed: auto, {', '.join(ENCODERS)}")
         self.mlp_hidden = [int(h) for h in self.mlp_hidden]
 
     @property

@@ -22,7 +22,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, shown
 
 SHAPINGS = ("none", "distance")
 
@@ -63,7 +63,7 @@ def make_shaping(cfg, env):
     """The `agent.shaping` of the config for `env`, or None ("none", the default)."""
     kind = str(cfg.agent.get("shaping", "none") or "none")
     if kind not in SHAPINGS:
-        raise ConfigError(f"agent.shaping: unknown {kind!r}; allowed: {', '.join(SHAPINGS)}")
+        raise ConfigError(f"agent.shaping: unknown {shown(kind)}; allowed: {', '.join(SHAPINGS)}")
     if kind == "none":
         return None
     if env.task.name != "navigation":

@@ -45,7 +45,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from tensordict import TensorDict
 
-from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, DEFAULT_R, ConfigError
+from ..config_rules import check_value
+from ..physics.motors import ACTION_HIGH, ACTION_LOW, ACTION_NAMES, DEFAULT_R, ConfigError, shown
 from ..physics.sensor import local_target
 from .motor_env import MotorEnv
 
@@ -89,8 +90,9 @@ class _MotorCore:
 
     def __init__(self, num_envs: int, obs_mode: str, include_sensor: bool | None, env_kwargs: dict,
                  env: MotorEnv | None = None):
-        if obs_mode not in OBS_MODES:
-            raise ConfigError(f"obs_mode: unknown observation mode {obs_mode!r}; allowed: {', '.join(OBS_MODES)}")
+        check_value("include_sensor", include_sensor, "bool|null")  # "no" would be a true string
+        if not isinstance(obs_mode, str) or obs_mode not in OBS_MODES:
+            raise ConfigError(f"obs_mode: unknown observation mode {shown(obs_mode)}; allowed: {', '.join(OBS_MODES)}")
         if env is not None and (env_kwargs or env.num_envs != num_envs):
             raise ConfigError(f"env: a given MotorEnv must have num_envs={num_envs} and no further env keywords")
         allowed = [k for k in inspect.signature(MotorEnv.__init__).parameters if k not in ("self", "num_envs")]
@@ -294,9 +296,11 @@ class MotorVectorEnv(VectorEnv):
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, env: MotorEnv | None = None,
                  **env_kwargs):
         self._core = _MotorCore(num_envs if env is None else env.num_envs, obs_mode, include_sensor, env_kwargs, env)
+        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+        if autoreset_mode not in modes and autoreset_mode not in [m.value for m in modes]:
+            raise ConfigError(f"autoreset_mode: unknown {shown(autoreset_mode)}; allowed: "
+                              f"{', '.join(m.value for m in modes)} (or gymnasium.vector.AutoresetMode's)")
         self.autoreset_mode = AutoresetMode(autoreset_mode)
-        if self.autoreset_mode == AutoresetMode.DISABLED:
-            raise ConfigError("autoreset_mode: allowed: NextStep, SameStep")
         self.num_envs = num_envs = self._core.n
         self.metadata = {"render_modes": [], "autoreset_mode": self.autoreset_mode}
         self.single_observation_space = self._core.single_observation_space
@@ -389,7 +393,7 @@ def _pinned(env_id: str, kwargs: dict) -> dict:
     fixed = dict(motor=_MOTORS[m_name], world=_WORLDS[w_name], task=_TASKS["-" + t_name if t_name else ""])
     for key, value in fixed.items():
         if kwargs.get(key, value) != value:
-            raise ConfigError(f"{key}: the id {env_id!r} is {key}={value!r}, got {key}={kwargs[key]!r}; use the id "
+            raise ConfigError(f"{key}: the id {shown(env_id)} is {key}={shown(value)}, got {key}={shown(kwargs[key])}; use the id "
                               f"of that {key} (mmtorchrl.envs.gym.ENV_IDS lists them)")
     return {**kwargs, **fixed}
 

@@ -6,14 +6,13 @@ step is a pure function of its input and any transition can be replayed or relab
 """
 from __future__ import annotations
 
-import math
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from ..config_rules import check_value
+from ..config_rules import check_device, check_value
 from ..physics.integrators import free_space_step
 from ..physics.maps import ObstacleMap
 from ..physics.motors import (
@@ -72,31 +71,22 @@ class MotorEnv(EnvBase):
         min_target_distance: float | None = None,
         backend: str = "auto",
     ):
-        if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
-            raise ConfigError(f"env.num_envs: must be an integer >= 1, got {num_envs!r}")
-        if not isinstance(sensor_size, int) or isinstance(sensor_size, bool) or sensor_size < 2:
-            raise ConfigError(f"env.sensor_size (W): sensor window must be an integer >= 2, got {sensor_size!r}")
-        for key, value, rule in (("env.brownian", brownian, "bool"), ("env.translational_noise", translational_noise, "bool|null"),
+        for key, value, rule in (("env.num_envs", num_envs, "int>=1"), ("env.sensor_size", sensor_size, "int>=2"),
+                                 ("env.brownian", brownian, "bool"), ("env.translational_noise", translational_noise, "bool|null"),
                                  ("env.rotational_noise", rotational_noise, "bool|null"), ("world.periodic", periodic, "bool"),
-                                 ("env.seed", seed, "int>=0|null")):
+                                 ("env.seed", seed, "int>=0|null"), ("env.backend", backend, ("auto", "torch", "numba"))):
             check_value(key, value, rule)
-        if backend not in ("auto", "torch", "numba"):
-            raise ConfigError(f"env.backend: unknown backend {backend!r}; allowed: auto, torch, numba")
-        try:
-            device = torch.device(device)
-        except (RuntimeError, TypeError):
-            raise ConfigError(f"env.device: unknown device {device!r}; allowed: cpu, cuda, cuda:N") from None
-        if device.type == "cuda" and not torch.cuda.is_available():
-            raise ConfigError("env.device: 'cuda' requested but no CUDA device is available; use device=cpu")
+        num_envs, sensor_size = int(num_envs), int(sensor_size)  # 4.0 from a config is a whole float
+        device = check_device("env.device", device)
         self.params: MotorParams = make_motor_params(
             motor, R=R, lam=lam, D_t=D_t, brownian=brownian,
             translational_noise=translational_noise, rotational_noise=rotational_noise,
         )
         self.task = TaskSpec(task, threshold=threshold, T_c=T_c, target_range=target_range)
         if max_steps is _UNSET:
-            max_steps = DEFAULT_MAX_STEPS[motor]
-        if max_steps is not None and (not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1):
-            raise ConfigError(f"env.max_steps: must be an integer >= 1 or None (never truncate), got {max_steps!r}")
+            max_steps = DEFAULT_MAX_STEPS[motor]  # motor: checked by make_motor_params
+        check_value("env.max_steps", max_steps, "int>=1|null")  # null: never truncate
+        max_steps = None if max_steps is None else int(max_steps)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.motor = motor
         self.world = world
@@ -107,7 +97,7 @@ class MotorEnv(EnvBase):
         self._omap: ObstacleMap | None = make_obstacle_map(world, periodic, sensor_size, device)
         self.periodic = periodic
         self.world_size = world_size(self._omap)
-        self._max_target_distance = float(self.world_size if max_target_distance is None else max_target_distance)
+        self.max_target_distance = self.world_size if max_target_distance is None else max_target_distance
         self.min_target_distance = min_target_distance
         self._make_specs()
         self.rng = torch.Generator(device=device)
@@ -134,8 +124,7 @@ class MotorEnv(EnvBase):
 
     @max_target_distance.setter
     def max_target_distance(self, value: float):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"max_target_distance: must be a finite number > 0, got {value!r}")
+        check_value("max_target_distance", value, ">0")
         self._max_target_distance = float(value)
 
     def set_max_target_distance(self, value: float):

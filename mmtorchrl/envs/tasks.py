@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import torch
 
 from ..config_rules import check_value
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, shown
 from ..physics.sensor import local_target
 
 TASKS = ("navigation", "localization", "timed_arrival")
@@ -27,7 +27,7 @@ class TaskSpec:
 
     def __post_init__(self):
         if self.name not in TASKS:
-            raise ConfigError(f"task: unknown task {self.name!r}; allowed: {', '.join(TASKS)}")
+            raise ConfigError(f"task: unknown task {shown(self.name)}; allowed: {', '.join(TASKS)}")
         check_value("task.threshold", self.threshold, ">0")  # the arrival radius (a)
         check_value("task.T_c", self.T_c, ">=0")  # the earliest allowed arrival (tau)
         check_value("task.target_range", self.target_range, ">0")

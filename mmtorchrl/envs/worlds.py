@@ -5,8 +5,9 @@ import math
 
 import torch
 
+from ..config_rules import is_number
 from ..physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
-from ..physics.motors import ConfigError
+from ..physics.motors import ConfigError, shown
 
 WORLDS = ("free_space", "square_channel", "cross_channel")
 
@@ -19,7 +20,7 @@ def is_map_path(world: str) -> bool:
 def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
     """None for free space, else a prepared ObstacleMap."""
     if not isinstance(world, str) or not world:
-        raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {world!r}")
+        raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {shown(world)}")
     if world == "free_space":
         return None
     if world == "square_channel":
@@ -29,7 +30,7 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
     elif is_map_path(world):
         grid = load_map(world)
     else:
-        raise ConfigError(f"world: unknown world {world!r}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
+        raise ConfigError(f"world: unknown world {shown(world)}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
     return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
 
 
@@ -38,10 +39,9 @@ def min_distance_or_threshold(field: str, value, threshold: float) -> float:
     >= it (a start inside the arrival circle would end its episode at once), else a one-line error."""
     if value is None:
         return float(threshold)
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            and value >= threshold):
+    if not (is_number(value) and value >= threshold):
         raise ConfigError(f"{field}: must be a finite number >= the arrival threshold ({threshold}) or null, "
-                          f"got {value!r}")
+                          f"got {shown(value)}")
     return float(value)
 
 

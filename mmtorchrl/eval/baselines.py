@@ -32,7 +32,7 @@ import torch
 
 from ..config_rules import check_dataclass, check_given
 from ..physics.maps import CONTACT
-from ..physics.motors import MOTOR_TYPES, ConfigError
+from ..physics.motors import MOTOR_TYPES, ConfigError, shown
 
 BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
 TRANSLATOR_RULES = ("descent", "cone")
@@ -259,7 +259,7 @@ class BaselinePolicy(torch.nn.Module):
     def __init__(self, env, kind: str = "auto", params: BaselineParams | None = None):
         super().__init__()
         if kind not in BASELINE_KINDS:
-            raise ConfigError(f"baseline kind: unknown {kind!r}; allowed: {', '.join(BASELINE_KINDS)}")
+            raise ConfigError(f"baseline kind: unknown {shown(kind)}; allowed: {', '.join(BASELINE_KINDS)}")
         if kind == "dp":
             raise ConfigError("baseline kind 'dp' is built by make_baseline(env, 'dp') (mmtorchrl.eval.dp)")
         self.motor = env.motor
@@ -352,7 +352,7 @@ class BaselinePolicy(torch.nn.Module):
 def parse_baseline(spec: str):
     """'baseline[:kind][@motor[_R<r>]]' -> (kind, motor or None, R or None)."""
     if not isinstance(spec, str) or not spec.startswith("baseline"):
-        raise ConfigError(f"policy: {spec!r} is not a baseline name (baseline[:kind][@motor[_R<r>]])")
+        raise ConfigError(f"policy: {shown(spec)} is not a baseline name (baseline[:kind][@motor[_R<r>]])")
     rest = spec[len("baseline"):]
     motor = R = None
     if "@" in rest:
@@ -362,10 +362,10 @@ def parse_baseline(spec: str):
             R = float(r)
         motor = m
         if motor not in MOTOR_TYPES:
-            raise ConfigError(f"policy {spec!r}: unknown motor {motor!r}; allowed: {', '.join(MOTOR_TYPES)}")
+            raise ConfigError(f"policy {shown(spec)}: unknown motor {shown(motor)}; allowed: {', '.join(MOTOR_TYPES)}")
     kind = rest[1:] if rest.startswith(":") else ("auto" if rest == "" else None)
     if kind not in BASELINE_KINDS:
-        raise ConfigError(f"policy {spec!r}: unknown baseline kind; write baseline[:kind][@motor[_R<r>]] "
+        raise ConfigError(f"policy {shown(spec)}: unknown baseline kind; write baseline[:kind][@motor[_R<r>]] "
                           f"with kind in {', '.join(BASELINE_KINDS)}")
     return kind, motor, R
 

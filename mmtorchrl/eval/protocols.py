@@ -21,7 +21,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from ..envs import MotorEnv
 from ..config_rules import check_given
-from ..physics.motors import ACTION_NAMES, DEFAULT_R, ConfigError, mirror_action
+from ..physics.motors import ACTION_NAMES, DEFAULT_R, ConfigError, mirror_action, shown
 from . import figures
 from .baselines import make_baseline, parse_baseline
 from .stats import arrival_summary, proportion, summary
@@ -63,7 +63,7 @@ def load_learned(spec: str, device):
     try:
         from .. import load_policy
     except ImportError as e:
-        raise ConfigError(f"policy {spec!r}: mmtorchrl.load_policy is unavailable ({e}); "
+        raise ConfigError(f"policy {shown(spec)}: mmtorchrl.load_policy is unavailable ({e}); "
                           "use a baseline: baseline[:kind][@motor[_R<r>]]") from None
     return load_policy(spec, device)
 
@@ -97,7 +97,7 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
     policy = load_learned(spec, device)
     meta = dict(getattr(policy, "meta", {}) or {})
     if meta.get("motor") is None:
-        raise ConfigError(f"policy {spec!r}: has no meta['motor']; cannot build an env for it")
+        raise ConfigError(f"policy {shown(spec)}: has no meta['motor']; cannot build an env for it")
     if meta.get("R") is None:
         meta["R"] = DEFAULT_R[meta["motor"]]
     parts = os.path.normpath(spec).split(os.sep)
@@ -111,6 +111,9 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
 def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) -> list:
     if isinstance(specs, str):
         specs = [specs]
+    if not isinstance(specs, (list, tuple)) or not all(isinstance(s, str) for s in specs):
+        raise ConfigError(f"policies: must be a list of policies (checkpoint paths, pretrained names or "
+                          f"baseline[:kind][@motor[_R<r>]]), got {shown(specs)}")
     from .baselines import BaselineParams
     from .dp import DPSettings
 
@@ -118,8 +121,16 @@ def resolve_policies(specs, device="cpu", baseline_params=None, dp_params=None) 
     check_given(BaselineParams, baseline_params or {}, "baseline")
     twice = sorted({str(s) for s in specs if list(map(str, specs)).count(str(s)) > 1})
     if twice:
-        raise ConfigError(f"policies: {twice[0]!r} is listed more than once; give each policy once")
-    entries = [resolve_policy(s, device, baseline_params=baseline_params, dp_params=dp_params) for s in specs]
+        raise ConfigError(f"policies: {shown(twice[0])} is listed more than once; give each policy once")
+    entries = []
+    for i, spec in enumerate(specs):
+        try:
+            entries.append(resolve_policy(spec, device, baseline_params=baseline_params, dp_params=dp_params))
+        except ConfigError as exc:
+            raise ConfigError(f"policies[{i}]: {exc}") from None
+        except OSError as exc:  # a path the system refuses (a name over 255 characters, no permission)
+            raise ConfigError(f"policies[{i}]: {shown(spec)} cannot be read ({exc.strerror}); give a checkpoint "
+                              f"path, a pretrained name or baseline[:kind][@motor[_R<r>]]") from None
     if not entries:
         raise ConfigError("policies: give at least one policy (a checkpoint, a pretrained name or baseline[...])")
     labels = [e.label for e in entries]
@@ -538,11 +549,16 @@ PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_s
 
 
 def experiment_names(experiment) -> list:
+    """The protocols of `experiment`: "all", one name or a non-empty list of names."""
     names = list(EXPERIMENTS) if experiment == "all" else (
-        [experiment] if isinstance(experiment, str) else list(experiment))
+        [experiment] if isinstance(experiment, str) else list(experiment) if isinstance(experiment, (list, tuple))
+        else None)
+    if not names:
+        raise ConfigError(f"experiment: must be all, a protocol or a non-empty list of them, got {shown(experiment)}; "
+                          f"allowed: all, {', '.join(EXPERIMENTS)}")
     for nme in names:
-        if nme not in PROTOCOLS:
-            raise ConfigError(f"experiment: unknown {nme!r}; allowed: all, {', '.join(EXPERIMENTS)}")
+        if not isinstance(nme, str) or nme not in PROTOCOLS:
+            raise ConfigError(f"experiment: unknown {shown(nme)}; allowed: all, {', '.join(EXPERIMENTS)}")
     return names
 
 

@@ -44,8 +44,10 @@ def _given(node) -> dict:
     return {k: v for k, v in d.items() if v is not None}
 
 
-def evaluate(cfg: DictConfig, out_dir: str) -> dict:
-    """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
+def prepare(cfg: DictConfig):
+    """Everything evaluate checks before it writes anything: the settings (config_rules.EVALUATE_RULES),
+    the experiments and the policies (checkpoints loaded, baseline names parsed); bad input is one
+    ConfigError. Returns (experiment names, policy entries, Settings, baseline params, dp params)."""
     check_config(cfg, EVALUATE_RULES)
     names = experiment_names(OmegaConf.to_container(cfg.experiment) if OmegaConf.is_config(cfg.experiment)
                              else cfg.experiment)
@@ -55,6 +57,12 @@ def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     entries = resolve_policies(policies, cfg.device, baseline_params=bparams, dp_params=dparams)
     st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
                   backend=str(cfg.get("backend", "auto")))
+    return names, entries, st, bparams, dparams
+
+
+def evaluate(cfg: DictConfig, out_dir: str) -> dict:
+    """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
+    names, entries, st, bparams, dparams = prepare(cfg)
     writer = None
     if cfg.get("tensorboard", True):
         from torch.utils.tensorboard import SummaryWriter

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .motors import ConfigError
+from .motors import ConfigError, shown
 
 CONTACT = 2.0  # centre-to-centre distance at which motor (radius a) touches a pixel sphere (radius a)
 CUTOFF = 2.5  # Eq. 7 force cut-off (exp(-16) beyond)
@@ -78,7 +78,7 @@ def cross_channel(periodic: bool = False) -> np.ndarray:
 def load_map(path: str) -> np.ndarray:
     """Binary map from a .npy or .png file (nonzero = obstacle), validated."""
     if not os.path.isfile(path):
-        raise ConfigError(f"world: map file {path!r} not found (expected a .png or .npy file, or one of "
+        raise ConfigError(f"world: map file {shown(path)} not found (expected a .png or .npy file, or one of "
                           "free_space, square_channel, cross_channel)")
     ext = os.path.splitext(path)[1].lower()
     try:
@@ -90,22 +90,22 @@ def load_map(path: str) -> np.ndarray:
             img = Image.open(path)
             arr = np.asarray(img.convert("L"))
         else:
-            raise ConfigError(f"world: map file {path!r} has unsupported extension {ext!r}; allowed: .png, .npy")
+            raise ConfigError(f"world: map file {shown(path)} has unsupported extension {shown(ext)}; allowed: .png, .npy")
     except ConfigError:
         raise
     except Exception as exc:  # corrupt file
-        raise ConfigError(f"world: map file {path!r} could not be read ({type(exc).__name__}: {exc})") from None
+        raise ConfigError(f"world: map file {shown(path)} could not be read ({type(exc).__name__}: {exc})") from None
     return validate_map(arr, name=path)
 
 
 def validate_map(arr, name: str = "map") -> np.ndarray:
     arr = np.asarray(arr)
     if arr.ndim != 2 or min(arr.shape) < 1:
-        raise ConfigError(f"world: map {name!r} must be a 2-D array (H, W), got shape {arr.shape}")
+        raise ConfigError(f"world: map {shown(name)} must be a 2-D array (H, W), got shape {arr.shape}")
     if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-        raise ConfigError(f"world: map {name!r} must be numeric (nonzero = obstacle), got dtype {arr.dtype}")
+        raise ConfigError(f"world: map {shown(name)} must be numeric (nonzero = obstacle), got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"world: map {name!r} contains NaN or inf")
+        raise ConfigError(f"world: map {shown(name)} contains NaN or inf")
     return (arr != 0).astype(np.uint8)
 
 

@@ -26,6 +26,12 @@ class ConfigError(ValueError):
     """A bad user-facing value: the message is one line naming the field and what is allowed."""
 
 
+def shown(value, limit: int = 60) -> str:
+    """repr(value) for a ConfigError message, a long one cut (a 10 000-character value stays one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 @dataclass(frozen=True)
 class MotorParams:
     """Physical parameters of one motor type, in reduced units (SPEC 'Units')."""
@@ -98,21 +104,25 @@ def make_motor_params(
     **kw,
 ) -> MotorParams:
     """Validated MotorParams. lam and D_t are alternatives; lam=None and D_t=None mean D_t = 1.33."""
-    if motor not in MOTOR_TYPES:
-        raise ConfigError(f"motor: unknown motor {motor!r}; allowed: {', '.join(MOTOR_TYPES)}")
+    from ..config_rules import check_value, is_number  # here: config_rules imports this module
+
+    if not isinstance(motor, str) or motor not in MOTOR_TYPES:
+        raise ConfigError(f"motor: unknown motor {shown(motor)}; allowed: {', '.join(MOTOR_TYPES)}")
     R = 1.0 if R is None else R
-    if not isinstance(R, (int, float)) or not math.isfinite(R) or R <= 0:
-        raise ConfigError(f"motor.R: turning radius must be a finite number > 0, got {R!r}")
+    if not is_number(R) or R <= 0:
+        raise ConfigError(f"motor.R: turning radius must be a finite number > 0, got {shown(R)}")
     if lam is not None and D_t is not None:
         raise ConfigError("env.lam / D_t: give at most one of lam and D_t")
     if lam is not None:
-        if not isinstance(lam, (int, float)) or not math.isfinite(lam) or lam < 0:
-            raise ConfigError(f"env.lam: disturbance level must be a finite number >= 0, got {lam!r}")
+        if not is_number(lam) or lam < 0:
+            raise ConfigError(f"env.lam: disturbance level must be a finite number >= 0, got {shown(lam)}")
         D_t = diffusivity_from_lambda(float(lam), kw.get("v_max", 20.0), kw.get("t_c", 0.1))
+        if not math.isfinite(D_t):
+            raise ConfigError(f"env.lam: disturbance level {lam!r} gives an infinite diffusivity; allowed: a finite "
+                              f"number >= 0 (the paper's lambdas are below 2)")
     if D_t is None:
         D_t = DEFAULT_D_T
-    if not math.isfinite(D_t) or D_t < 0:
-        raise ConfigError(f"D_t: translational diffusivity must be >= 0, got {D_t!r}")
+    check_value("D_t", D_t, ">=0")  # the translational diffusivity
     return MotorParams(
         motor=motor,
         R=float(R),
