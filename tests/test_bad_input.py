@@ -450,3 +450,137 @@ def run_script(script: str, args: list[str], tmp_path) -> str:
 def test_scripts_refuse_as_the_in_process_path_does(script, args, field, tmp_path):
     msg = run_script(script, args, tmp_path)
     assert msg.startswith(field), msg
+
+
+# ---- malformed map files: world=map world.name=<file>, MotorEnv(world=<file>) ---------------------
+
+class _Touch:
+    """Unpickling this creates `path`: a map loader that unpickled would leave the file behind."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        import pathlib
+
+        return pathlib.Path.touch, (pathlib.Path(self.path),)
+
+
+def _bad_map_files(tmp) -> dict:
+    """{file name: (what the error says, MotorEnv keywords)} of the malformed map files, written to tmp."""
+    import numpy as np
+    from PIL import Image
+
+    rng = np.random.default_rng(0)
+    real = np.zeros((64, 64), np.uint8)
+    real[:16] = rng.integers(1, 256, (16, 64))  # a wall of noise (every value nonzero): an incompressible PNG
+    Image.fromarray(real).save(tmp / "real.png")
+    assert (tmp / "real.png").stat().st_size > 1000  # its first 100 bytes are a truncated image
+    (tmp / "zero.png").write_bytes(b"")
+    (tmp / "zero.npy").write_bytes(b"")
+    (tmp / "truncated.png").write_bytes((tmp / "real.png").read_bytes()[:100])
+    (tmp / "text.png").write_text("obstacles: none\n")
+    (tmp / "text.npy").write_text("0 1 0\n")
+    np.save(tmp / "pickled.npy", np.array([_Touch(tmp / "unpickled")], dtype=object), allow_pickle=True)
+    np.save(tmp / "cube.npy", np.zeros((5, 5, 5)))
+    np.save(tmp / "row.npy", np.zeros(40))
+    np.save(tmp / "scalar.npy", np.zeros(()))
+    np.save(tmp / "no_rows.npy", np.zeros((0, 5)))
+    np.save(tmp / "complex.npy", np.zeros((20, 20), complex))
+    np.save(tmp / "letters.npy", np.array([["a", "b"], ["c", "d"]]))
+    np.save(tmp / "nan.npy", np.full((20, 20), np.nan))
+    np.save(tmp / "wall.npy", np.ones((30, 30), np.uint8))
+    Image.fromarray(np.full((30, 30), 255, np.uint8)).save(tmp / "wall.png")
+    sieve = np.ones((30, 30), np.uint8)
+    sieve[::2, ::2] = 0  # free pixels everywhere, none 2a from every obstacle: no disc of radius a fits
+    np.save(tmp / "sieve.npy", sieve)
+    corridor = np.ones((30, 30), np.uint8)
+    corridor[10:13, :] = 0  # 3 px wide: its middle is 2a from the walls' centres, less than a motor needs inside
+    np.save(tmp / "corridor.npy", corridor)
+    for k in (4, 5):  # a k x k free pocket: the motor fits in a spot 0.35a (k=4) or 1.77a (k=5) across
+        pocket = np.ones((30, 30), np.uint8)
+        pocket[12:12 + k, 12:12 + k] = 0
+        np.save(tmp / f"pocket{k}.npy", pocket)
+    return {
+        "zero.png": ("is empty (0 bytes)", {}), "zero.npy": ("is empty (0 bytes)", {}),
+        "truncated.png": ("could not be read (OSError: image file is truncated)", {}),
+        "text.png": ("is not a PNG image", {}), "text.npy": ("is not a NumPy array", {}),
+        "pickled.npy": ("holds Python objects (an object array), which are not unpickled", {}),
+        "cube.npy": ("must be a 2-D array", {}), "row.npy": ("must be a 2-D array", {}),
+        "scalar.npy": ("must be a 2-D array", {}), "no_rows.npy": ("must be a 2-D array", {}),
+        "complex.npy": ("must hold real numbers or bools", {}), "letters.npy": ("must hold real numbers or bools", {}),
+        "nan.npy": ("contains NaN or inf", {}),
+        "wall.npy": ("no free space where a motor", {}), "wall.png": ("no free space where a motor", {}),
+        "sieve.npy": ("no free space where a motor", {}), "corridor.npy": ("no free space where a motor", {}),
+        "pocket4.npy": ("spans 0.35a, less than env.min_target_distance = 1a", {}),
+        "pocket5.npy": ("spans 1.77a, less than env.min_target_distance = 3a", dict(min_target_distance=3.0)),
+    }
+
+
+def test_malformed_map_files_are_one_line_errors(tmp_path, capsys):
+    """Each file through MotorEnv, the gymnasium env and train.py's path (world=map world.name=<file>, then
+    the Trainer); evaluate.py takes no map files (its channel worlds are named)."""
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.envs import MotorEnv
+    from mmtorchrl.envs.gym import MotorGymEnv
+
+    maps, run = tmp_path / "maps", tmp_path / "run"
+    maps.mkdir()
+    run.mkdir()
+    cases = _bad_map_files(maps)
+    base = check_overrides(CONF, "config", ["world=map", f"world.name={maps / 'real.png'}"])
+    Trainer(base, run_dir=run)  # the real map trains: the files below differ from it in one thing each
+    failures = []
+    for name, (says, kw) in cases.items():
+        path = str(maps / name)
+        overrides = [f"world.name={path}"] + [f"env.{k}={v}" for k, v in kw.items()]
+        cfg = base
+        for o in overrides:
+            cfg = apply_override(cfg, o)
+        for via, build in (("MotorEnv", lambda: MotorEnv(world=path, num_envs=4, **kw)),
+                           ("MotorGymEnv", lambda: MotorGymEnv(world=path, **kw)),
+                           ("train.py", lambda: Trainer(cfg, run_dir=run))):
+            try:
+                msg = refusal(build, capsys)
+                if not (msg.startswith("world: ") and says in msg):
+                    failures.append(f"{name} via {via}: {_short(msg)}")
+            except Exception as e:
+                failures.append(f"{name} via {via}: {type(e).__name__}: {_short(str(e))}")
+    assert not failures, "\n".join(failures)
+    assert not (maps / "unpickled").exists()  # the object array was refused, never unpickled
+    assert not any(run.iterdir())
+    with initialize_config_dir(config_dir=EVAL_CONF, version_base=None):
+        ev = compose(config_name="evaluate", overrides=[f"evaluate.channels.worlds=[{maps / 'real.png'}]"])
+    from mmtorchrl.eval.report import prepare
+
+    assert refusal(lambda: prepare(ev), capsys).startswith("evaluate.channels.worlds[0]: unknown")
+
+
+def test_a_small_free_region_never_starts_an_episode_at_its_target(tmp_path):
+    """pocket5's region (1.77a across) holds a start and a target 1a apart, but most random candidates miss
+    it: the fallback still keeps every episode's start at least min_target_distance from its target; the
+    evaluation set is held to train.eval.min_distance the same way."""
+    import numpy as np
+
+    from mmtorchrl.agents.trainer import Trainer
+    from mmtorchrl.envs import MotorEnv
+
+    _bad_map_files(tmp_path)
+    env = MotorEnv(world=str(tmp_path / "pocket5.npy"), num_envs=512, seed=3)
+    assert 1.7 < env.prepared_map.span()[0] < 1.8
+    for _ in range(3):
+        td = env.reset()
+        dist = (td["pose"][:, :2] - td["desired_goal"]).norm(dim=-1).numpy()
+        assert dist.min() >= 1.0 and np.isfinite(dist).all()
+        assert not td["terminated"].any()
+    cfg = check_overrides(CONF, "config", ["world=map", f"world.name={tmp_path / 'pocket5.npy'}", "env.num_envs=4",
+                                           "train.eval.min_distance=3", "train.eval.num_episodes=8"])
+    with pytest.raises(ConfigError, match=r"^world: .* spans 1\.77a, less than train\.eval\.min_distance = 3a"):
+        Trainer(cfg, run_dir=tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_train_script_refuses_a_malformed_map_file(tmp_path):
+    (tmp_path / "maze.png").write_bytes(b"")
+    msg = run_script("train.py", ["world=map", f"world.name={tmp_path / 'maze.png'}"], tmp_path)
+    assert msg.startswith("world: map file") and "is empty (0 bytes)" in msg, msg

@@ -6,7 +6,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from ..envs.worlds import min_distance_or_threshold, sample_start_goal
+from ..envs.worlds import check_room, min_distance_or_threshold, sample_start_goal
 from ..physics.motors import ACTION_NAMES
 
 
@@ -23,6 +23,7 @@ class FixedEvalSet:
         self.window = float(window)
         gen = torch.Generator(device=self.env.device).manual_seed(seed)
         lo = min_distance_or_threshold("train.eval.min_distance", min_distance, self.env.task.threshold)
+        check_room(self.env.prepared_map, lo, "train.eval.min_distance")
         self.pose, self.goal = sample_start_goal(int(num_episodes), self.env.prepared_map, float(max_distance),
                                                  lo, gen, self.env.device)
         self.max_steps = int(max_steps or self.env.max_steps or 100)

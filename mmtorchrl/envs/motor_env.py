@@ -28,7 +28,7 @@ from ..physics.motors import (
 from ..physics.obstacles import channel_step
 from ..physics.sensor import sensor_crop
 from .tasks import TaskSpec, goal_outcome
-from .worlds import make_obstacle_map, min_distance_or_threshold, sample_start_goal, world_size
+from .worlds import check_room, make_obstacle_map, min_distance_or_threshold, sample_start_goal, world_size
 
 DEFAULT_MAX_STEPS = {"full_control": 100, "rotor": 100, "translator": 500}
 _UNSET = object()
@@ -138,7 +138,9 @@ class MotorEnv(EnvBase):
 
     @min_target_distance.setter
     def min_target_distance(self, value: float | None):
-        self._min_target_distance = min_distance_or_threshold("env.min_target_distance", value, self.task.threshold)
+        value = min_distance_or_threshold("env.min_target_distance", value, self.task.threshold)
+        check_room(self._omap, value, "env.min_target_distance")
+        self._min_target_distance = value
 
     @property
     def meta(self) -> dict:

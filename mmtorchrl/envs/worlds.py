@@ -45,6 +45,19 @@ def min_distance_or_threshold(field: str, value, threshold: float) -> float:
     return float(value)
 
 
+def check_room(omap: ObstacleMap | None, min_distance: float, field: str) -> None:
+    """A one-line ConfigError when the region starts and targets are drawn in (the largest where a motor
+    fits) cannot hold a start and a target `min_distance` apart: its episodes would begin at the target.
+    A periodic map's region may run on along y: not checked."""
+    if omap is None or omap.periodic:
+        return
+    span, _ = omap.span(region=1)
+    if span < min_distance:
+        raise ConfigError(f"world: the map's free space (its largest region where a motor fits) spans {span:.2f}a, "
+                          f"less than {field} = {min_distance:g}a, the smallest start-target distance; allowed: a "
+                          f"map with more room or a smaller {field}")
+
+
 def world_size(omap: ObstacleMap | None) -> float:
     """S_m of the curriculum (SPEC Eq. 8): 100a in free space, else the map's larger side."""
     return 100.0 if omap is None else float(max(omap.shape))
@@ -57,7 +70,9 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
     direction). In a map, starts are uniform over the points where a motor fits in its largest
     connected region (`ObstacleMap.regions`: a goal in another region could never be reached) and
     goals are rejection-sampled there (a motor whose `tries` candidates all miss gets a random
-    valid goal)."""
+    valid goal; one that lands closer than min_distance, the farther end of the region's span, and
+    where that is closer too, the start moves to the other end: `check_room` keeps the span >=
+    min_distance)."""
     f = dict(device=device, generator=generator)
     theta = (torch.rand(n, **f) * 2 - 1) * math.pi
     hi = max(float(max_distance), float(min_distance))
@@ -84,4 +99,12 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
     miss = ~ok.any(dim=1)
     if miss.any():
         goal[miss] = random_valid(int(miss.sum()))
+        near = miss & ((goal - start).norm(dim=-1) < min_distance)
+        if near.any():  # no further random draws: every other episode stays as drawn
+            _, ends = omap.span(region=1)
+            d = torch.cdist(start[near], ends)  # (k, 2)
+            far = d.argmax(dim=1)
+            goal[near] = ends[far]
+            moved = d.max(dim=1).values < min_distance
+            start[torch.nonzero(near).squeeze(1)[moved]] = ends[1 - far[moved]]
     return torch.cat([start, theta[:, None]], -1), goal

@@ -76,34 +76,54 @@ def cross_channel(periodic: bool = False) -> np.ndarray:
 
 
 def load_map(path: str) -> np.ndarray:
-    """Binary map from a .npy or .png file (nonzero = obstacle), validated."""
+    """Binary map from a .npy or .png file (nonzero = obstacle), validated. A .npy file is read without
+    unpickling (allow_pickle=False): an object array is refused, never loaded."""
     if not os.path.isfile(path):
         raise ConfigError(f"world: map file {shown(path)} not found (expected a .png or .npy file, or one of "
                           "free_space, square_channel, cross_channel)")
     ext = os.path.splitext(path)[1].lower()
+    if ext not in (".png", ".npy"):
+        raise ConfigError(f"world: map file {shown(path)} has unsupported extension {shown(ext)}; allowed: .png, .npy")
+    what = "a PNG image" if ext == ".png" else "a NumPy array (numpy.save)"
+    if os.path.getsize(path) == 0:
+        raise ConfigError(f"world: map file {shown(path)} is empty (0 bytes); expected {what}, nonzero = obstacle")
+    with open(path, "rb") as f:
+        head = f.read(8)
+    if not head.startswith(b"\x89PNG\r\n\x1a\n" if ext == ".png" else b"\x93NUMPY"):
+        raise ConfigError(f"world: map file {shown(path)} is not {what}: its first bytes {head!r} are not that "
+                          f"format's signature")
     try:
         if ext == ".npy":
             arr = np.load(path, allow_pickle=False)
-        elif ext == ".png":
+        else:
             from PIL import Image
 
-            img = Image.open(path)
-            arr = np.asarray(img.convert("L"))
-        else:
-            raise ConfigError(f"world: map file {shown(path)} has unsupported extension {shown(ext)}; allowed: .png, .npy")
-    except ConfigError:
-        raise
-    except Exception as exc:  # corrupt file
-        raise ConfigError(f"world: map file {shown(path)} could not be read ({type(exc).__name__}: {exc})") from None
+            with Image.open(path) as img:
+                arr = np.asarray(img.convert("L"))  # decodes the whole image: a truncated file fails here
+    except ValueError as exc:
+        if "allow_pickle" not in str(exc):
+            raise ConfigError(f"world: map file {shown(path)} could not be read (ValueError: {_first_line(exc)})") from None
+        raise ConfigError(f"world: map file {shown(path)} holds Python objects (an object array), which are not "
+                          f"unpickled; expected a numeric 2-D array, nonzero = obstacle") from None
+    except Exception as exc:  # a corrupt or truncated file
+        raise ConfigError(f"world: map file {shown(path)} could not be read ({type(exc).__name__}: "
+                          f"{_first_line(exc)})") from None
     return validate_map(arr, name=path)
 
 
+def _first_line(exc: Exception, limit: int = 120) -> str:
+    text = (str(exc).splitlines() or [""])[0]
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def validate_map(arr, name: str = "map") -> np.ndarray:
+    """The binary uint8 grid (1 = obstacle) of a 2-D array of real numbers or bools, or a ConfigError."""
     arr = np.asarray(arr)
     if arr.ndim != 2 or min(arr.shape) < 1:
         raise ConfigError(f"world: map {shown(name)} must be a 2-D array (H, W), got shape {arr.shape}")
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-        raise ConfigError(f"world: map {shown(name)} must be numeric (nonzero = obstacle), got dtype {arr.dtype}")
+    if arr.dtype.kind not in "buif":  # bool, integers, floats; not complex, strings or objects
+        raise ConfigError(f"world: map {shown(name)} must hold real numbers or bools (nonzero = obstacle), "
+                          f"got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"world: map {shown(name)} contains NaN or inf")
     return (arr != 0).astype(np.uint8)
@@ -196,6 +216,19 @@ class ObstacleMap:
     @property
     def num_regions(self) -> int:
         return int(self.regions.max())
+
+    def span(self, region: int = 1) -> tuple[float, torch.Tensor]:
+        """The largest distance between two start points (`free_points(CONTACT, region)`) of a region,
+        within 0.1% (the farthest pair among the extreme points along 64 directions), and that pair (2, 2)."""
+        pts = self.free_points(CONTACT, region=region)
+        if len(pts) < 2:
+            return 0.0, pts[[0, 0]] if len(pts) else pts
+        angle = torch.arange(64, device=pts.device) * (math.pi / 64)
+        proj = pts @ torch.stack([torch.cos(angle), torch.sin(angle)])  # (K, 64)
+        ends = torch.cat([pts[proj.argmax(0)], pts[proj.argmin(0)]])
+        d = torch.cdist(ends, ends)
+        i, j = divmod(int(d.argmax()), len(ends))
+        return float(d[i, j]), ends[[i, j]]
 
     def free_points(self, min_clearance: float = CONTACT, region: int | None = None) -> torch.Tensor:
         """Centres of clearance cells whose every point has clearance >= min_clearance, (K, 2); with
