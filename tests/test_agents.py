@@ -164,8 +164,8 @@ def test_load_policy_rejects_other_motor_sensor_size_and_corrupt_files(tmp_path)
 
 
 def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monkeypatch):
-    from mmtorchrl.cli import ship
     from mmtorchrl.agents import checkpoint as ckmod
+    from mmtorchrl.cli import ship
 
     src = tmp_path / "run" / "checkpoints" / "last.pt"
     actor = _write_policy(src)
@@ -204,9 +204,9 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
 
 def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
     """ship --actor target exports the loss's target actor; --mirror the same weights, symmetrised."""
-    from mmtorchrl.cli import ship
     from mmtorchrl.agents import checkpoint as ckmod
     from mmtorchrl.agents.networks import mirror_action, mirror_observation  # noqa: F401 (re-exported)
+    from mmtorchrl.cli import ship
 
     src = tmp_path / "run" / "checkpoints" / "best.pt"
     online = _write_policy(src, motor="rotor", encoder="mlp")

@@ -83,7 +83,6 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     best.pt records which won (ship.actor=best exports that one), and the training itself is untouched:
     the same losses and the same last.pt weights as without it."""
     from mmtorchrl.agents import runlog
-    from mmtorchrl.cli import runlog as runlog_cli
     from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
     over = ("train.eval.every_frames=64", "collector.total_frames=448")
@@ -689,7 +688,6 @@ def test_runlog_groups_sweep_jobs_by_their_overrides_not_their_names(tmp_path):
     from torch.utils.tensorboard import SummaryWriter
 
     from mmtorchrl.agents import runlog
-    from mmtorchrl.cli import runlog as runlog_cli
 
     jobs = [("0.8", 0, [0.2]), ("0.8", 1, [0.4]), ("0.9", 0, [0.6]), ("0.9", 1, [1.0])]
     for num, (her, seed, vals) in enumerate(jobs):

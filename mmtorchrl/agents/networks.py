@@ -21,7 +21,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mmtorchrl.errors import ConfigError
+from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.physics.motors import ACTION_DIMS, mirror_action
 
 ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
@@ -104,9 +104,9 @@ class NetConfig:
 
     def __post_init__(self):
         if self.motor not in ACTION_DIMS:
-            raise ConfigError(f"agent.motor: unknown motor {self.motor!r}; allowed: {', '.join(ACTION_DIMS)}")
+            raise ConfigError(f"agent.motor: unknown motor {shown(self.motor)}; allowed: {', '.join(ACTION_DIMS)}")
         if self.encoder not in ENCODERS:
-            raise ConfigError(f"agent.encoder: unknown encoder {self.encoder!r}; allowed: auto, {', '.join(ENCODERS)}")
+            raise ConfigError(f"agent.encoder: unknown encoder {shown(self.encoder)}; allowed: auto, {', '.join(ENCODERS)}")
         self.mlp_hidden = [int(h) for h in self.mlp_hidden]
 
     @property

@@ -5,7 +5,8 @@ import math
 
 import torch
 
-from mmtorchrl.errors import ConfigError
+from mmtorchrl.config_rules import is_number
+from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
 
 WORLDS = ("free_space", "square_channel", "cross_channel")
@@ -19,7 +20,7 @@ def is_map_path(world: str) -> bool:
 def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
     """None for free space, else a prepared ObstacleMap."""
     if not isinstance(world, str) or not world:
-        raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {world!r}")
+        raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {shown(world)}")
     if world == "free_space":
         return None
     if world == "square_channel":
@@ -29,7 +30,7 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
     elif is_map_path(world):
         grid = load_map(world)
     else:
-        raise ConfigError(f"world: unknown world {world!r}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
+        raise ConfigError(f"world: unknown world {shown(world)}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
     return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
 
 
@@ -38,11 +39,23 @@ def min_distance_or_threshold(field: str, value, threshold: float) -> float:
     >= it (a start inside the arrival circle would end its episode at once), else a one-line error."""
     if value is None:
         return float(threshold)
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            and value >= threshold):
+    if not (is_number(value) and value >= threshold):
         raise ConfigError(f"{field}: must be a finite number >= the arrival threshold ({threshold}) or null, "
-                          f"got {value!r}")
+                          f"got {shown(value)}")
     return float(value)
+
+
+def check_room(omap: ObstacleMap | None, min_distance: float, field: str) -> None:
+    """A one-line ConfigError when the region starts and targets are drawn in (the largest where a motor
+    fits) cannot hold a start and a target `min_distance` apart: its episodes would begin at the target.
+    A periodic map's region may run on along y: not checked."""
+    if omap is None or omap.periodic:
+        return
+    span, _ = omap.span(region=1)
+    if span < min_distance:
+        raise ConfigError(f"world: the map's free space (its largest region where a motor fits) spans {span:.2f}a, "
+                          f"less than {field} = {min_distance:g}a, the smallest start-target distance; allowed: a "
+                          f"map with more room or a smaller {field}")
 
 
 def world_size(omap: ObstacleMap | None) -> float:
@@ -57,7 +70,9 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
     direction). In a map, starts are uniform over the points where a motor fits in its largest
     connected region (`ObstacleMap.regions`: a goal in another region could never be reached) and
     goals are rejection-sampled there (a motor whose `tries` candidates all miss gets a random
-    valid goal)."""
+    valid goal; one that lands closer than min_distance, the farther end of the region's span, and
+    where that is closer too, the start moves to the other end: `check_room` keeps the span >=
+    min_distance)."""
     f = dict(device=device, generator=generator)
     theta = (torch.rand(n, **f) * 2 - 1) * math.pi
     hi = max(float(max_distance), float(min_distance))
@@ -84,4 +99,12 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
     miss = ~ok.any(dim=1)
     if miss.any():
         goal[miss] = random_valid(int(miss.sum()))
+        near = miss & ((goal - start).norm(dim=-1) < min_distance)
+        if near.any():  # no further random draws: every other episode stays as drawn
+            _, ends = omap.span(region=1)
+            d = torch.cdist(start[near], ends)  # (k, 2)
+            far = d.argmax(dim=1)
+            goal[near] = ends[far]
+            moved = d.max(dim=1).values < min_distance
+            start[torch.nonzero(near).squeeze(1)[moved]] = ends[1 - far[moved]]
     return torch.cat([start, theta[:, None]], -1), goal
