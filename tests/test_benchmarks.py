@@ -47,6 +47,7 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
     ("gpu_scale.py", ["--sizes", "0"], "gpu_scale.py: error: argument --sizes: must be an integer >= 1, got '0'"),
     ("gpu_scale.py", ["--device", "foo"], "error: --device: unknown device 'foo'; allowed: cpu, cuda, cuda:N"),
     ("sim_throughput.py", ["--worlds", "moon"], "error: world: unknown world 'moon'; allowed:"),
+    ("soak.py", ["--worlds", "free_space"], "error: --worlds: 'free_space' has no walls to soak; allowed:"),
     ("update_cost.py", ["--repeats", "0"], "update_cost.py: error: argument --repeats: must be an integer >= 1"),
     ("vs_sb3.py", ["--from-json", "/no/such.json"], "error: --from-json: cannot read '/no/such.json' as JSON"),
     ("update_cost.py", ["--", "env.foo=1"], "error: env.foo: no such config key; keys of env: num_envs"),

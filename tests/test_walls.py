@@ -172,3 +172,31 @@ def test_a_motor_driven_obliquely_into_a_wall_slides_along_it(backend):
     _check_valid(omap, out)
     assert ((out[:, 0] > 17.9) & (out[:, 0] < 18.0)).all(), out  # at the wall (Eq. 7 holds it just off contact)
     assert (out[:, 1] - 20.0 >= 0.9 * p.v_max * p.t_c * torch.sin(heading)).all(), out
+
+
+@pytest.mark.xfail(strict=True, reason="a kick landing just past a one-pixel wall's centre line, between two of its "
+                   "pixel centres, has passed none of the centres it overlaps, so crossed_pixel_centre lets it be "
+                   "projected, and the projection pushes it out on the far side (benchmarks/soak.py counts such "
+                   "motors beyond the random map's one-pixel wall at lambda 2)")
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+def test_a_kick_just_past_a_one_pixel_walls_centre_line_never_ends_beyond_it(backend):
+    """Motors 2.6a from a one-pixel wall across the map (x = 20; beyond the force cut-off), at y =
+    17.0-18.0 (between and on pixel centres), kicked 2.62a towards it in one substep: each
+    candidate lands 0.02a past the wall's centre line (a 4.6-sigma kick at lambda 2; 3.6 sigma from
+    contact). None may end beyond the wall."""
+    from mmtorchrl.physics import wall_violations
+
+    grid = np.zeros((40, 40), dtype=np.uint8)
+    grid[20, :] = 1
+    with pytest.warns(UserWarning, match="split into 2 regions"):
+        omap = prepare_map(grid, sensor_size=10)
+    p = make_motor_params("full_control", lam=2.0, rotational_noise=False)
+    ys = torch.linspace(17.0, 18.0, 11, dtype=torch.float64)
+    n = ys.numel()
+    pose = torch.stack([torch.full((n,), 17.4, dtype=torch.float64), ys, torch.zeros(n, dtype=torch.float64)], -1)
+    noise = torch.zeros(n, p.n_substeps, 3, dtype=torch.float64)
+    noise[:, 0, 0] = 2.62 / p.sigma_r
+    zero = torch.zeros(n, dtype=torch.float64)
+    out = channel_step(pose, zero, zero, p, omap, noise=noise, backend=backend)
+    assert not wall_violations(omap, out, pose)["beyond_wall"].any(), out[:, :2]
+    assert (out[:, 0] < 20).all(), out[:, :2]

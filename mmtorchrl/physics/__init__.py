@@ -15,5 +15,5 @@ from .motors import (
     make_motor_params,
     mirror_action,
 )
-from .obstacles import channel_step, is_valid_position, obstacle_force, obstacle_substeps_torch
+from .obstacles import channel_step, is_valid_position, obstacle_force, obstacle_substeps_torch, wall_violations
 from .sensor import local_target, sensor_crop

@@ -133,6 +133,7 @@ class ObstacleMap:
     regions: torch.Tensor
     _neighbors: tuple | None = None
     _free_points: dict | None = None
+    _wall_check: tuple | None = None  # `obstacles.wall_violations`' own geometry, made once
 
     @property
     def shape(self):

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from .integrators import draw_noise, free_space_path, orientation_path, wrap_angle
-from .maps import CONTACT, CUTOFF, ObstacleMap
+from .maps import CONTACT, CUTOFF, ObstacleMap, connected_regions
 from .motors import MotorParams
 
 B_PP = 2.2974  # kT/a
@@ -349,3 +349,105 @@ def channel_step(
     if near.numel():
         out[near] = obstacle_substeps_torch(pose[near], w[near], v[near], params, noise[near], omap)
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# An independent check of what the method above promises, for tests and benchmarks/soak.py.
+WALL_CHECK_RES = 8  # sample points per pixel side for the parts of the free space
+_POSE_ROUNDING = 1e-4  # poses are float32: ~4e-6 at coordinates ~100, far below this
+
+
+def _nearest_pixel_distance(occ: torch.Tensor, pad: int, xy: torch.Tensor) -> torch.Tensor:
+    """Distance from points xy (M, 2), float64, inside the map (y wrapped when periodic), to the
+    nearest obstacle pixel centre of `occ` (the map padded by `pad` obstacle or wrapped pixels).
+    Exact below 2.5a, since every closer pixel centre lies in the 5x5 pixels around the point;
+    else some value >= 2.5a (inf when those 25 are free)."""
+    ci = torch.floor(xy[:, 0] + 0.5).long()
+    cj = torch.floor(xy[:, 1] + 0.5).long()
+    best = torch.full((xy.shape[0],), math.inf, dtype=torch.float64)
+    for di in range(-2, 3):
+        for dj in range(-2, 3):
+            d2 = (xy[:, 0] - (ci + di)) ** 2 + (xy[:, 1] - (cj + dj)) ** 2
+            best = torch.where(occ[ci + di + pad, cj + dj + pad], torch.minimum(best, d2), best)
+    return best.sqrt()
+
+
+def _wall_check_geometry(omap: ObstacleMap):
+    """(occupancy padded by 3 px, its pad, labels of the free space's parts), from `omap.grid`
+    alone (not the kernels' padded map or clearance grid). Part labels: `connected_regions` of
+    the points, WALL_CHECK_RES per pixel side, at least 2a - CONTACT_TOL - rounding - half a cell
+    diagonal from every pixel centre. Every point a motor may occupy has its cell's sample point
+    in there, and a continuous path through such points crosses only neighbouring cells, so a
+    motor that moves without passing through a wall never changes part; one that jumps through a
+    wall, or through a gap too narrow for it, does. (`ObstacleMap.regions` cannot serve: it labels
+    only cells where a motor fits everywhere, 0 next to a wall.)"""
+    if omap._wall_check is None:
+        grid = omap.grid.cpu().numpy().astype(bool)
+        H, W = grid.shape
+        pad = 3
+        occ = np.pad(grid, ((pad, pad), (0, 0)), constant_values=True)
+        occ = np.pad(occ, ((0, 0), (pad, pad)), mode="wrap") if omap.periodic else \
+            np.pad(occ, ((0, 0), (pad, pad)), constant_values=True)
+        occ = torch.from_numpy(occ)
+        s = WALL_CHECK_RES
+        qx = (torch.arange(H * s, dtype=torch.float64) + 0.5) / s - 0.5
+        qy = (torch.arange(W * s, dtype=torch.float64) + 0.5) / s - 0.5
+        q = torch.stack(torch.meshgrid(qx, qy, indexing="ij"), -1).reshape(-1, 2)
+        limit = CONTACT - CONTACT_TOL - _POSE_ROUNDING - math.sqrt(0.5) / s
+        free = (_nearest_pixel_distance(occ, pad, q) >= limit).reshape(H * s, W * s).numpy()
+        omap._wall_check = (occ, pad, torch.from_numpy(connected_regions(free, omap.periodic)))
+    return omap._wall_check
+
+
+def _in_map(omap: ObstacleMap, xy: torch.Tensor):
+    """(inside the map (M,) bool, xy with y wrapped into the map when periodic and 0 outside)."""
+    H, W = omap.grid.shape
+    y = torch.remainder(xy[:, 1] + 0.5, W) - 0.5 if omap.periodic else xy[:, 1]
+    ok = (xy[:, 0] >= -0.5) & (xy[:, 0] < H - 0.5) & (y >= -0.5) & (y < W - 0.5)
+    return ok, torch.where(ok[:, None], torch.stack([xy[:, 0], y], -1), torch.zeros_like(xy))
+
+
+def _part_at(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
+    """Part label (see `_wall_check_geometry`) of points xy (M, 2) float64; 0 outside the map."""
+    labels = _wall_check_geometry(omap)[2]
+    ok, xy = _in_map(omap, xy)
+    s = WALL_CHECK_RES
+    ci = torch.floor((xy[:, 0] + 0.5) * s).long().clamp(0, labels.shape[0] - 1)
+    cj = torch.floor((xy[:, 1] + 0.5) * s).long().clamp(0, labels.shape[1] - 1)
+    return torch.where(ok, labels[ci, cj], torch.zeros_like(ci, dtype=labels.dtype))
+
+
+def wall_violations(omap: ObstacleMap, pose: torch.Tensor, before: torch.Tensor | None = None,
+                    values=()) -> dict[str, torch.Tensor]:
+    """Which motors break the hard-core method's promises, as (N,) bool masks (`.sum()` counts them):
+
+    inside_obstacle: the motor (a disc of radius a) overlaps an obstacle pixel's sphere, i.e. its
+        centre is closer than 2a - CONTACT_TOL (what `is_valid_position` accepts) minus 1e-4 (float32
+        rounding) to an obstacle pixel centre, the obstacle around a finite map's edge included.
+    beyond_wall: the motor is outside the map (a finite map's edge, or a channel's walls), or, given
+        `before` (N, 3) (the poses at the start of the control step or episode), in another part of
+        the free space than there: it has passed through a wall or a gap too narrow for it.
+    non_finite: NaN or inf in the pose or in that motor's row of any of `values` (tensors with
+        leading dimension N: reward, observations).
+
+    Computed from `omap.grid` with its own geometry (not the kernels' lookups). A motor outside
+    the map is counted only as beyond_wall, one whose pose is not finite only as non_finite."""
+    x = pose.detach().to("cpu", torch.float64)
+    n = x.shape[0]
+    finite_pose = torch.isfinite(x).all(-1)
+    finite = finite_pose.clone()
+    for v in values:
+        finite &= torch.isfinite(v.detach().cpu().reshape(n, -1)).all(-1)
+    xy = torch.where(finite_pose[:, None], x[:, :2], torch.zeros_like(x[:, :2]))
+    ok, xy_in = _in_map(omap, xy)
+    ok &= finite_pose
+    occ, pad, _ = _wall_check_geometry(omap)
+    inside = ok & (_nearest_pixel_distance(occ, pad, xy_in) < CONTACT - CONTACT_TOL - _POSE_ROUNDING)
+    beyond = finite_pose & ~ok
+    if before is not None:
+        b = before.detach().to("cpu", torch.float64)[:, :2]
+        finite_b = torch.isfinite(b).all(-1)
+        part_b = _part_at(omap, torch.where(finite_b[:, None], b, torch.zeros_like(b))) * finite_b
+        part = _part_at(omap, xy)
+        beyond |= ok & (part > 0) & (part_b > 0) & (part != part_b)
+    return dict(inside_obstacle=inside, beyond_wall=beyond, non_finite=~finite)
