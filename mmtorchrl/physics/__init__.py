@@ -9,7 +9,7 @@ _EXPORTS = {
     **dict.fromkeys(["ACTION_DIMS", "ACTION_HIGH", "ACTION_LOW", "DEFAULT_D_T", "MOTOR_TYPES", "MotorParams",
                      "action_to_controls", "diffusivity_from_lambda", "lambda_from_diffusivity", "make_motor_params",
                      "mirror_action"], "mmtorchrl.physics.motors"),
-    **dict.fromkeys(["channel_step", "is_valid_position", "obstacle_force", "obstacle_substeps_torch"],
+    **dict.fromkeys(["channel_step", "is_valid_position", "obstacle_force", "obstacle_substeps_torch", "wall_violations"],
                     "mmtorchrl.physics.obstacles"),
     **dict.fromkeys(["local_target", "sensor_crop"], "mmtorchrl.physics.sensor"),
 }
