@@ -17,12 +17,14 @@ from omegaconf import DictConfig
 
 from mmtorchrl.cli.common import one_line_errors
 from mmtorchrl.cli.overrides import check_overrides
-from mmtorchrl.eval.runner import evaluate
+from mmtorchrl.config_rules import EVALUATE_RULES, check_config
 
 
 @hydra.main(config_path="conf/eval", config_name="evaluate", version_base=None)
 @one_line_errors
 def main(cfg: DictConfig):
+    from mmtorchrl.eval.runner import evaluate  # torch and the package load only once the command line is checked
+
     out = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
     summary = evaluate(cfg, out)
     for name, path in summary.items():
@@ -30,5 +32,7 @@ def main(cfg: DictConfig):
 
 
 if __name__ == "__main__":
-    check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf/eval"), "evaluate")
+    composed = check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf/eval"), "evaluate")
+    if composed is not None:  # bad numbers answered before torch is imported
+        one_line_errors(check_config)(composed, EVALUATE_RULES)
     main()

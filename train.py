@@ -17,9 +17,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
-from mmtorchrl.agents.trainer import train
 from mmtorchrl.cli.common import one_line_errors
 from mmtorchrl.cli.overrides import check_overrides, check_run_dir, resume_argv
+from mmtorchrl.config_rules import TRAIN_RULES, check_config
 
 
 def launch_overrides() -> list[str]:
@@ -30,6 +30,8 @@ def launch_overrides() -> list[str]:
 @hydra.main(config_path="conf", config_name="config", version_base=None)
 @one_line_errors
 def main(cfg):
+    from mmtorchrl.agents.trainer import train  # torch and the package load only once the command line is checked
+
     summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir, overrides=launch_overrides())
     keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
     print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
@@ -41,7 +43,9 @@ def main(cfg):
 
 
 if __name__ == "__main__":
-    check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
+    composed = check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
+    if composed is not None:  # bad numbers answered before torch is imported
+        one_line_errors(check_config)(composed, TRAIN_RULES)
     check_run_dir()  # before Hydra writes .hydra/ into a run dir that is not ours
     sys.argv[1:] = one_line_errors(resume_argv)(sys.argv[1:])  # resume=<run>: the run's own overrides, then these
     main()

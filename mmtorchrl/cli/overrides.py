@@ -5,7 +5,7 @@ import os
 import sys
 from pathlib import Path
 
-from mmtorchrl.agents.checkpoint import reused_run_dir
+from mmtorchrl.envs.world_names import is_map_path
 from mmtorchrl.errors import shown
 
 
@@ -68,8 +68,6 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
                 unknown = [p for p in picked if p not in options and p != "null"]
                 if unknown:  # options named _x are pieces shared by others (conf/experiment/_base.yaml)
                     allowed = ", ".join(sorted(o for o in options if not o.startswith("_")))
-                    from mmtorchrl.envs.worlds import is_map_path
-
                     hint = f" (a map file: world=map world.name={unknown[0]})" if key == "world" and is_map_path(
                         unknown[0]) else ""
                     fail(f"{key}: unknown option {shown(unknown[0])}; allowed: {allowed}{hint}")
@@ -153,6 +151,8 @@ def check_run_dir(argv: list[str] | None = None) -> None:
         return
     where = Path(where)
     if not multirun and (where / "checkpoints" / "last.pt").exists():
+        from mmtorchrl.agents.checkpoint import reused_run_dir
+
         print(f"error: {reused_run_dir(where)}", file=sys.stderr)
         raise SystemExit(2)
     if multirun and where.is_dir():

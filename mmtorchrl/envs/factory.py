@@ -1,6 +1,7 @@
 """Factories that build package objects from the Hydra config."""
 from __future__ import annotations
 
+from mmtorchrl.envs.world_names import is_map_path
 from mmtorchrl.errors import ConfigError
 
 
@@ -23,8 +24,6 @@ def world_tag(name) -> str:
     for a map file `map_<its stem>` (`world.name=maps/maze.png` -> map_maze), never a path. The Hydra
     resolver `${world_tag:${world.name}}` of conf/config.yaml's run dirs."""
     import re
-
-    from mmtorchrl.envs.worlds import is_map_path
 
     name = str(name)
     if is_map_path(name):

@@ -6,16 +6,9 @@ import math
 import torch
 
 from mmtorchrl.config_rules import is_number
+from mmtorchrl.envs.world_names import WORLDS, is_map_path
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
-
-WORLDS = ("free_space", "square_channel", "cross_channel")
-
-
-def is_map_path(world: str) -> bool:
-    """Whether a world name names a map file rather than one of WORLDS (what make_obstacle_map loads)."""
-    return world.lower().endswith((".png", ".npy")) or any(c in world for c in "/\\.")
-
 
 def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
     """None for free space, else a prepared ObstacleMap."""
