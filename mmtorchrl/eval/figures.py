@@ -1,7 +1,9 @@
 """Paper-style figures of the evaluation protocols (matplotlib, Agg), also sent to TensorBoard.
 
-Conventions as in the paper: lengths in a, times in tau, speeds in v_max; several controllers in
-one panel, one colour each; channels drawn with y (along the channel) horizontal.
+Conventions: lengths in a, times in tau, speeds in v_max, on every axis. Several controllers in one
+panel: one colour per motor type (`MOTOR_COLOURS`), learned controllers solid, classical ones
+dashed, the optimal (DP) controller dotted (`line_style`). Channels are drawn with y (along the
+channel) horizontal.
 """
 from __future__ import annotations
 
@@ -28,6 +30,37 @@ def _plt():
 def colors(k: int):
     plt = _plt()
     return [plt.cm.tab10(i % 10) for i in range(max(k, 1))]
+
+
+# one colour per motor type (the label's part before " ("; eval.protocols.motor_label)
+MOTOR_COLOURS = {"full-control": "tab:blue", "rotor R=1": "tab:orange", "rotor R=3": "tab:green",
+                 "rotor R=5": "tab:red", "translator": "tab:purple"}
+OTHER_COLOUR = "tab:brown"  # a rotor of another turning radius
+
+
+def line_style(label: str) -> dict:
+    """color and linestyle of a controller's curve from its label "<motor> (<name>)": the motor's
+    colour; "(baseline)" (classical) dashed, "(DP)" (optimal) dotted, anything else (learned) solid."""
+    motor, _, rest = str(label).partition(" (")
+    kind = rest.rstrip(")")
+    ls = "--" if kind == "baseline" else ":" if kind == "DP" else "-"
+    return {"color": MOTOR_COLOURS.get(motor, OTHER_COLOUR), "linestyle": ls}
+
+
+SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+
+
+def line_styles(labels) -> list[dict]:
+    """`line_style` of each label; a second controller of the same motor and kind (two learned
+    full-control policies, say) takes a spare colour, so that no two curves look alike."""
+    out, seen, spare = [], set(), iter(SPARE_COLOURS * 10)
+    for label in labels:
+        st = line_style(label)
+        while (st["color"], st["linestyle"]) in seen:
+            st = {**st, "color": next(spare)}
+        seen.add((st["color"], st["linestyle"]))
+        out.append(st)
+    return out
 
 
 def save(fig, path: str, writer=None, tag: str | None = None):
@@ -79,9 +112,9 @@ def steering_laws(laws, phis, distance, path, writer=None):
     x = _np(phis)
     for c, name in enumerate(names):
         ax = axes[0, c]
-        for k, (label, ns, act) in enumerate(laws):  # one colour per policy in every panel
+        for (label, ns, act), st in zip(laws, line_styles(lb for lb, _, _ in laws)):
             if name in ns:
-                ax.plot(x, _np(act[:, ns.index(name)]), lw=1.3, color=f"C{k % 10}", label=label)
+                ax.plot(x, _np(act[:, ns.index(name)]), lw=1.3, label=label, **st)
         ax.legend(fontsize=6)
         ax.axhline(0, color="0.7", lw=0.6)
         ax.set_xlabel(f"heading error φ of a target {distance:g}a away / rad")
@@ -160,16 +193,16 @@ def distance_vs_time(curves, path, writer=None):
     """Fig. 3f (no noise) and g (noise): motor-target distance vs time, mean and one run."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), squeeze=False)
-    labels = list(dict.fromkeys(c[0] for c in curves))
-    cols = dict(zip(labels, colors(len(labels))))
+    styles = dict(zip(dict.fromkeys(c[0] for c in curves), line_styles(dict.fromkeys(c[0] for c in curves))))
     for label, noise, times, dist in curves:
         ax = axes[0, int(noise)]
         t, d = _np(times), _np(dist)
-        ax.plot(t, d.mean(1), color=cols[label], lw=1.4, label=label)
-        ax.plot(t, d[:, 0], color=cols[label], lw=0.6, alpha=0.5)
+        st = styles[label]
+        ax.plot(t, d.mean(1), lw=1.4, label=label, **st)
+        ax.plot(t, d[:, 0], lw=0.6, alpha=0.5, color=st["color"])
     for k, ax in enumerate(axes[0]):
         ax.axhline(1.0, color="grey", ls=":", lw=0.8)
-        ax.set_xlabel("t / tau")
+        ax.set_xlabel("t / τ")
         ax.set_ylabel("|r - r_T| / a")
         ax.set_title("target 10a ahead, " + ("with" if k else "without") + " Brownian motion (mean; thin: one run)",
                      fontsize=8)
@@ -184,16 +217,15 @@ def transport(curves, path, writer=None, v_max: float = 20.0, title: str = "", t
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(4.8, 3.4))
-    cols = colors(len(curves))
     tmax = 0.0
-    for (label, times, along), col in zip(curves, cols):
+    for (label, times, along), st in zip(curves, line_styles(c[0] for c in curves)):
         t, a = _np(times), _np(along)
         m, s = a.mean(1), a.std(1)
-        ax.plot(t, m, color=col, lw=1.3, label=label)
-        ax.fill_between(t, m - s, m + s, color=col, alpha=0.15, lw=0)
+        ax.plot(t, m, lw=1.3, label=label, **st)
+        ax.fill_between(t, m - s, m + s, color=st["color"], alpha=0.12, lw=0)
         tmax = max(tmax, float(t[-1]))
-    ax.plot([0, tmax], [0, v_max * tmax], "k--", lw=0.8, label="v_max t")
-    ax.set_xlabel("t / tau")
+    ax.plot([0, tmax], [0, v_max * tmax], color="0.4", ls="-.", lw=0.8, label="v_max t")
+    ax.set_xlabel("t / τ")
     ax.set_ylabel("travelled distance / a")
     ax.set_title(title, fontsize=8)
     ax.legend(fontsize=7)
@@ -209,14 +241,14 @@ def trajectory_panels(trajs, obstacle_map, path, writer=None, tag="trajectories"
     plt = _plt()
     n = 1 if single else max(1, len(trajs))
     fig, axes = plt.subplots(1, n, figsize=(7.0, 3.4) if single else (3.2 * n, 3.2), squeeze=False)
-    pal = colors(len(trajs))
+    styles = line_styles(lb for lb, _ in trajs)
     for k_pol, (label, tr) in enumerate(trajs):
         ax = axes[0, 0 if single else k_pol]
         items = [tr[:, k] for k in range(tr.shape[1])] if hasattr(tr, "shape") else list(tr)
         for k, p in enumerate(items):
             p = _np(p)
-            col = pal[k_pol] if single else colors(len(items))[k]
-            ax.plot(p[:, 0], p[:, 1], lw=0.8, color=col, label=label if single and k == 0 else None)
+            st = styles[k_pol] if single else {"color": colors(len(items))[k], "linestyle": "-"}
+            ax.plot(p[:, 0], p[:, 1], lw=0.8, label=label if single and k == 0 else None, **st)
             ax.plot(p[0, 0], p[0, 1], "ko", ms=3)
         if targets is not None:
             tg = _np(targets).reshape(-1, 2)
@@ -236,14 +268,15 @@ def sigma_vs_lambda(curves, path, writer=None):
     """Fig. 4c: steady-state localization error vs disturbance lambda, 95% CI error bars."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
-    for (label, lams, means, cis), col in zip(curves, colors(len(curves))):
+    for (label, lams, means, cis), st in zip(curves, line_styles(c[0] for c in curves)):
         m = np.array([np.nan if v is None else v for v in means], dtype=float)
         lo = np.array([np.nan if c[0] is None else c[0] for c in cis], dtype=float)
         hi = np.array([np.nan if c[1] is None else c[1] for c in cis], dtype=float)
         yerr = np.nan_to_num(np.stack([m - lo, hi - m]), nan=0.0)
-        ax.errorbar(lams, m, yerr=yerr, color=col, marker="o", ms=3, lw=1.1, capsize=2, label=label)
-    ax.set_xlabel("lambda")
-    ax.set_ylabel("sigma = <|r - r_T|> / a")
+        ax.errorbar(lams, m, yerr=yerr, marker="o", ms=3, lw=1.1, capsize=2, label=label, **st)
+    ax.set_yscale("log")  # sigma spans decades from the full-control motor to a wide-circling rotor
+    ax.set_xlabel("λ = sqrt(D_t t_c) / (v_max t_c)  (noise level, dimensionless)")
+    ax.set_ylabel("σ = <|r - r_T|> / a")
     ax.set_title("localization error (steady state, 95% CI)", fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -308,10 +341,9 @@ def channel_period(periods_by_world, maps, path, writer=None):
         ax2.set_yticks([])
         ax.set_zorder(ax2.get_zorder() + 1)
         ax.patch.set_visible(False)
-        cs = colors(len(entries))
-        for (label, per_col, _), c in zip(entries, cs):
+        for (label, per_col, _), st in zip(entries, line_styles(e[0] for e in entries)):
             t = _np(per_col)
-            ax.plot(cols, t, lw=1.2, color=c, label=f"{label}: {t.sum():.2f} τ")
+            ax.plot(cols, t, lw=1.2, label=f"{label}: {t.sum():.2f} τ", **st)
         ax.set_xlabel("column y mod period / a")
         ax.set_ylabel("τ per period travelled")
         ax.set_yscale("log")  # a slow motor (the translator) would flatten the others on a linear scale
@@ -372,10 +404,10 @@ def _histogram_panels(hists, colours, path, writer, tag, xlabel, bins, vline=Non
 def first_passage(hists, worlds, path, writer=None, bins: int = 40):
     """Fig. 5f: first-passage time distributions, square vs cross, one panel per policy (log y)."""
     return _histogram_panels(hists, dict(zip(worlds, colors(len(worlds)))), path, writer, "fig5f_first_passage",
-                             "first passage time / tau", bins, log=True)
+                             "first passage time / τ", bins, log=True)
 
 
 def arrival_histograms(hists, T_c, path, writer=None, bins: int = 40):
     """Fig. 6d: arrival-time histograms with and without the arrival-time constraint."""
     return _histogram_panels(hists, {"unconstrained": "tab:blue", "constrained": "tab:red"}, path, writer,
-                             "fig6d_arrival_histograms", "arrival time / tau", bins, vline=T_c)
+                             "fig6d_arrival_histograms", "arrival time / τ", bins, vline=T_c)
