@@ -75,7 +75,7 @@ TRAIN_KINDS, EVALUATE_KINDS = _kinds()
 
 # Leaves given no generated bad values, and why.
 EXCLUDED = {
-    "resume": "a checkpoint path: checkpoint (.pt) loading has its own tests (tests/test_train.py)",
+    "resume": "a checkpoint path: checkpoint (.pt) loading has its own tests (tests/agents/test_checkpoint_safety.py)",
 }
 
 UNICODE = ["'π'", "'ü'", "'🚀'"]  # quoted: unquoted, they are malformed overrides (MALFORMED below)

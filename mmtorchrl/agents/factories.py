@@ -197,7 +197,7 @@ def replay_keys(net: NetConfig, demos: bool = False) -> list:
 class ForeachSoftUpdate(SoftUpdate):
     """torchrl's `SoftUpdate` (target <- target + tau (source - target), `lerp_`) done by one
     `torch._foreach_lerp_` over all parameters instead of torchrl's Python loop over a TensorDict of
-    them: bit-identical targets (tests/test_train.py), about 1 ms less per update for the 256-256
+    them: bit-identical targets (tests/agents/test_train.py), about 1 ms less per update for the 256-256
     MLP on this CPU. The Parameter objects are cached (their `.data` may move with `.to()`).
 
     Buffers (the `cnn` encoder's BatchNorm running mean and variance): torchrl's updater copies them

@@ -17,9 +17,9 @@ def test_prioritized_sampler_constructs():
     # torchrl's compiled segment trees must load (a broken torch/torchrl pair raises here)
     sampler = PrioritizedSampler(max_capacity=16, alpha=0.6, beta=0.4)
     assert sampler is not None
-    cfg = OmegaConf.create({"replay": {"capacity": 16, "prioritized": True, "alpha": 0.6, "beta": 0.4, "eps": 1e-6},
+    conf = OmegaConf.create({"replay": {"capacity": 16, "prioritized": True, "alpha": 0.6, "beta": 0.4, "eps": 1e-6},
                             "agent": {"batch_size": 4}})
-    assert isinstance(make_replay_buffer(cfg), TensorDictPrioritizedReplayBuffer)
+    assert isinstance(make_replay_buffer(conf), TensorDictPrioritizedReplayBuffer)
 
 
 def _collect(task="navigation", n=4, T=10, batches=4, max_steps=7, seed=0):
@@ -148,11 +148,11 @@ def test_higher_td_error_is_sampled_more_often():
 def test_trainer_update_writes_the_losss_td_error_as_priority(tmp_path):
     """`Trainer.update` feeds the loss's TD errors back: afterwards the sampled rows (relabelled ones
     included) hold (|td_error| + eps)^alpha in the sum tree, and no other row changed."""
-    from test_train import _cfg
+    from helpers import cfg
 
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(_cfg("train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("train.logger.tensorboard=false"), run_dir=tmp_path)
     tr.run()
     sampler = tr.replay.sampler
     n = len(tr.replay)

@@ -1,13 +1,10 @@
 """The learning test: full-control in free space, Brownian noise on, OU noise on, prioritized HER on,
 reaches >= 90% deterministic success on the fixed evaluation set within a frame budget."""
-from pathlib import Path
-
 import pytest
+from helpers import ROOT
 from hydra import compose, initialize_config_dir
 
 from mmtorchrl.agents.trainer import train
-
-ROOT = Path(__file__).resolve().parent.parent
 
 # CI-sized budget, bounded by frames (not by wall clock): 64 envs, 1280 frames and 40 updates of
 # batch 256 per iteration (the defaults), 38400 frames in all (about 1150 updates); curriculum

@@ -7,7 +7,7 @@
   pretraining).
 
 Regenerate (only when a change of results is intended, and say so in the commit):
-`MMTORCHRL_WRITE_PINS=1 python -m pytest tests/test_pins.py -m slow`.
+`MMTORCHRL_WRITE_PINS=1 python -m pytest tests/agents/test_pins.py -m slow`.
 """
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ from pathlib import Path
 import pytest
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-PINS = Path(__file__).resolve().parent / "pins"
+ROOT = Path(__file__).resolve().parents[2]
+PINS = ROOT / "tests" / "pins"
 WRITE = os.environ.get("MMTORCHRL_WRITE_PINS") == "1"
 
 BASELINES = ["baseline@full_control", "baseline@rotor_R1", "baseline@rotor_R3", "baseline@rotor_R5",

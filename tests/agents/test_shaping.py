@@ -4,7 +4,7 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
-from test_train import _cfg
+from helpers import cfg
 
 from mmtorchrl.agents.shaping import DistanceShaping, distance_potential, make_shaping
 from mmtorchrl.envs import MotorEnv
@@ -79,11 +79,11 @@ def test_shaping_sets_a_new_reward_tensor_by_the_formula():
 
 def test_make_shaping_errors_name_the_field():
     env = MotorEnv("full_control", task="localization", num_envs=2)
-    assert make_shaping(_cfg(), env) is None  # the default: none
+    assert make_shaping(cfg(), env) is None  # the default: none
     with pytest.raises(ConfigError, match=r"agent.shaping: unknown 'dist'; allowed: none, distance"):
-        make_shaping(_cfg("agent.shaping=dist"), env)
+        make_shaping(cfg("agent.shaping=dist"), env)
     with pytest.raises(ConfigError, match=r"agent.shaping: .*task=localization; allowed here: none"):
-        make_shaping(_cfg("agent.shaping=distance"), env)
+        make_shaping(cfg("agent.shaping=distance"), env)
 
 
 def test_training_with_shaping_runs_and_stores_the_env_reward(tmp_path):
@@ -91,7 +91,7 @@ def test_training_with_shaping_runs_and_stores_the_env_reward(tmp_path):
     batch is shaped) and the loss inside `Trainer.update` receives the shaped rewards, r + gamma Phi(s') - Phi(s)."""
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(_cfg("agent.shaping=distance", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("agent.shaping=distance", "train.logger.tensorboard=false"), run_dir=tmp_path)
     s = tr.run()
     assert s["updates"] > 0
     stored = tr.replay.sample()["next", "reward"]
