@@ -10,7 +10,7 @@ from mmtorchrl.physics import prepare_map, square_channel, wall_violations
 from mmtorchrl.physics.maps import CONTACT
 from mmtorchrl.physics.obstacles import CONTACT_TOL, set_num_threads
 
-ROOT = os.path.join(os.path.dirname(__file__), "..")
+ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 
 
 def _soak():

@@ -12,7 +12,7 @@ from mmtorchrl.agents.checkpoint import PRETRAINED_DIR, load_checkpoint
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout, start_state
 
-CONF = os.path.join(os.path.dirname(__file__), "..", "conf")
+CONF = os.path.join(os.path.dirname(__file__), "..", "..", "conf")
 NAMES = mmtorchrl.list_pretrained()
 V_MAX, T_C = 20.0, 0.1
 

@@ -16,7 +16,7 @@ from mmtorchrl.eval.protocols import EXPERIMENTS, resolve_policies
 from mmtorchrl.eval.runner import evaluate
 from mmtorchrl.eval.stats import proportion, summary
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 POLICIES = "[baseline@full_control,baseline@translator]"
 
 

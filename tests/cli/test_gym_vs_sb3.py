@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("stable_baselines3")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _module():

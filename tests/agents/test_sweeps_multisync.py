@@ -16,7 +16,7 @@ from mmtorchrl.agents.factories import (
     replay_keys,
 )
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
+CONF = str(Path(__file__).resolve().parents[2] / "conf")
 
 
 def worker_env(cfg, num_envs, seed):

@@ -34,7 +34,7 @@ from mmtorchrl.cli.common import one_line_errors
 from mmtorchrl.cli.overrides import check_overrides
 from mmtorchrl.config_rules import CHOICES, EVALUATE_RULES, POINTS, TRAIN_RULES
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 CONF, EVAL_CONF = os.path.join(ROOT, "conf"), os.path.join(ROOT, "conf", "eval")
 LONG = 10_000  # characters of a "very long" value
 
