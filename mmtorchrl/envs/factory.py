@@ -68,5 +68,11 @@ def make_env(cfg, **overrides):
         backend=_get(cfg, "env.backend", "auto"),
         min_target_distance=_get(cfg, "env.min_target_distance", None),
     )
+    world = _get(cfg, "world", None)
+    if kw["world"] == "random" and world is not None:  # a generated world's settings: the world node's other keys
+        from omegaconf import OmegaConf
+
+        node = OmegaConf.to_container(world, resolve=True) if OmegaConf.is_config(world) else dict(world)
+        kw["world_options"] = {k: v for k, v in node.items() if k not in ("name", "periodic")}
     kw.update(overrides)
     return MotorEnv(**kw)

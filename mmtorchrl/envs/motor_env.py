@@ -75,6 +75,7 @@ class MotorEnv(EnvBase):
         max_target_distance: float | None = None,
         min_target_distance: float | None = None,
         backend: str = "auto",
+        world_options: dict | None = None,
     ):
         for key, value, rule in (("env.num_envs", num_envs, "int>=1"), ("env.sensor_size", sensor_size, "int>=2"),
                                  ("env.brownian", brownian, "bool"), ("env.translational_noise", translational_noise, "bool|null"),
@@ -99,7 +100,8 @@ class MotorEnv(EnvBase):
         self.max_steps = max_steps
         self.sensor_size = sensor_size
         self.backend = backend
-        self._omap: ObstacleMap | None = make_obstacle_map(world, periodic, sensor_size, device)
+        self._omap: ObstacleMap | None = make_obstacle_map(world, periodic, sensor_size, device, world_options)
+        self.world_options = dict(world_options or {})
         self.periodic = periodic
         self.world_size = world_size(self._omap)
         self.max_target_distance = self.world_size if max_target_distance is None else max_target_distance
@@ -149,8 +151,11 @@ class MotorEnv(EnvBase):
 
     @property
     def meta(self) -> dict:
-        return dict(motor=self.motor, R=self.params.R, world=self.world, task=self.task.name,
+        meta = dict(motor=self.motor, R=self.params.R, world=self.world, task=self.task.name,
                     W=self.sensor_size, lam=self.params.lam, periodic=self.periodic)
+        if self.world_options:
+            meta["world_options"] = dict(self.world_options)
+        return meta
 
     def goal_outcome(self, pose, desired_goal, time):
         """The env's pure reward/termination/local-target function (see tasks.goal_outcome)."""

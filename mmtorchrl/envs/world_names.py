@@ -2,7 +2,7 @@
 which run before torch is imported."""
 from __future__ import annotations
 
-WORLDS = ("free_space", "square_channel", "cross_channel")
+WORLDS = ("free_space", "square_channel", "cross_channel", "random")  # random: generated (world.family, ...)
 
 
 def is_map_path(world: str) -> bool:

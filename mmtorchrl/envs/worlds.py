@@ -2,16 +2,23 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import torch
 
 from mmtorchrl.config_rules import is_number
 from mmtorchrl.envs.world_names import WORLDS, is_map_path
 from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.physics.generators import MapSettings, generate_map
 from mmtorchrl.physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
 
-def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap | None:
-    """None for free space, else a prepared ObstacleMap."""
+def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu",
+                      options: dict | None = None) -> ObstacleMap | None:
+    """None for free space, else a prepared ObstacleMap. `options`: the settings of a generated
+    world (world="random": mmtorchrl.physics.generators.MapSettings fields); other worlds take none."""
+    if options and world != "random":
+        raise ConfigError(f"world: {shown(world)} takes no settings (got {', '.join(sorted(options))}); only "
+                          f"world=random is generated from them")
     if not isinstance(world, str) or not world:
         raise ConfigError(f"world: expected one of {', '.join(WORLDS)} or a .png/.npy map path, got {shown(world)}")
     if world == "free_space":
@@ -20,6 +27,11 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
         grid = square_channel(periodic)
     elif world == "cross_channel":
         grid = cross_channel(periodic)
+    elif world == "random":
+        grid = generate_map(MapSettings.from_options(options))
+        with warnings.catch_warnings():  # unreachable pores are part of a generated medium, not a mistake
+            warnings.filterwarnings("ignore", message="world: the map's free space is split")
+            return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
     elif is_map_path(world):
         grid = load_map(world)
     else:

@@ -270,8 +270,8 @@ def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 
         raise ConfigError("world: map has no free space where a motor (radius 1a) fits: "
                           "it needs a point at least 2a from every obstacle pixel centre")
     regions = torch.from_numpy(connected_regions((clearance >= CONTACT).numpy(), periodic))
-    if int(regions.max()) > 1:
-        share = float((regions == 1).sum()) / float((regions > 0).sum())
+    share = float((regions == 1).sum()) / float((regions > 0).sum())
+    if int(regions.max()) > 1 and share < 0.995:  # slivers between pixels are not worth a warning
         warnings.warn(f"world: the map's free space is split into {int(regions.max())} regions that a motor "
                       f"cannot cross between; starts and targets are drawn in the largest "
                       f"({100 * share:.0f}% of the free area)", stacklevel=2)
