@@ -6,6 +6,7 @@ defaults:
   - agent: ddpg          # agent/: networks, loss (ddpg | td3), optimizer, OU noise (mmtorchrl.agents)
   - replay: prioritized_her  # replay/: prioritized replay + hindsight relabelling
   - collector: default   # collector/: frames per batch, updates per batch, training length
+  - imitation: none      # imitation/: demonstrations, demonstrator labels and behaviour cloning of a classical controller
   - _self_
   - experiment: null     # experiment/: the recipes of the shipped policies (python train.py experiment=free_full_control)
 

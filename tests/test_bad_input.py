@@ -64,8 +64,8 @@ def _kinds():
         "env.max_steps": "int>=1|null", "env.sensor_size": "int>=2", "env.device": "device",
         "env.min_target_distance": ">=threshold|null", "env.backend": ("auto", "torch", "numba"),
     }
-    train = {**TRAIN_RULES, **_nullable(DPSettings.RULES, "collector.demo_dp"), **train_other,
-             "collector.demo_baseline_params": BaselineParams.RULES}  # an empty dict of optional fields
+    train = {**TRAIN_RULES, **_nullable(DPSettings.RULES, "imitation.dp"), **train_other,
+             "imitation.demonstrator_params": BaselineParams.RULES}  # an empty dict of optional fields
     evaluate = {**EVALUATE_RULES, **_nullable(BaselineParams.RULES, "baseline"), **_nullable(DPSettings.RULES, "dp"),
                 "experiment": "experiment", "policies": "policies"}
     return train, evaluate
@@ -311,7 +311,7 @@ MALFORMED = ["motor.R=π", "motor.R=ü", "motor.R=🚀", "agent.mlp_hidden=[1,",
 
 TRAIN_GROUPS = ["motor", "world", "task", "agent", "replay", "collector", "experiment", "hydra/launcher"]
 TRAIN_LINES = ([[o] for o in _structural(BASES["config"], TRAIN_GROUPS)] + [[o] for o in MALFORMED]
-               + [["+motor.R=2"], ["collector.demo_baseline_params={}", "experiment=cross_translator"],
+               + [["+motor.R=2"], ["imitation.demonstrator_params={}", "experiment=cross_translator"],
                   ["-m", "motor.R=1,3", "motor.nope=1"], ["world=map"], ["agent.mlp_hidden={x: 1}"]])
 EVALUATE_LINES = ([[o] for o in _structural(BASES["evaluate"], ["evaluate", "hydra/launcher"])]
                   + [["seed=π"], ["policies=[a,"], ["seed=" + "9" * LONG], ["evaluate.free_space.goal={x: 1}"]])

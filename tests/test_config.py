@@ -259,8 +259,8 @@ def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_pat
                                         "map, square_channel (a map file: world=map world.name=maps/maze.png)"),
     ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
     # accepted by Hydra but a no-op: it merges {} into the recipe's dict (a 2026-12-15 run kept translator_rule: cone)
-    ("train.py", "experiment=cross_translator collector.demo_baseline_params={}",
-     "error: collector.demo_baseline_params={}: Hydra merges it into collector.demo_baseline_params instead of clearing it"),
+    ("train.py", "experiment=cross_translator imitation.demonstrator_params={}",
+     "error: imitation.demonstrator_params={}: Hydra merges it into imitation.demonstrator_params instead of clearing it"),
 ])
 def test_entry_points_print_one_line_and_exit_2(script, override, line, tmp_path):
     import subprocess
@@ -283,7 +283,7 @@ def test_override_check_lets_good_overrides_through():
     for argv in (["motor=rotor", "motor.R=3"], ["-m", "world=square_channel,cross_channel", "motor.R=1,3,5"],
                  ["+train.note=hello"], ["experiment=_base"], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
                  ["hydra.run.dir=/tmp/somewhere"], ["motor=glob(*)"], ["experiment=square_rotor_R5", "motor.R=3"],
-                 ["collector.demo_baseline_params={}"], []):  # {} on an empty dict: nothing to keep
+                 ["imitation.demonstrator_params={}"], []):  # {} on an empty dict: nothing to keep
         check_overrides(CONF, "config", argv)  # raises SystemExit on a refused command line
 
 

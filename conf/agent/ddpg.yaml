@@ -16,10 +16,6 @@ tau: 0.01              # soft target update weight: the paper's beta (torchrl So
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)
 lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
 preact_l2: 0.001       # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
-bc_weight: 0.0         # weight of behaviour cloning towards the demonstrator's actions (needs collector.demo_frames > 0)
-bc_pretrain_updates: 0 # >0: when the demonstration frames are in, this many pure behaviour-cloning steps of the actor on
-                       # replay.bc_capacity's buffer (batch_size, lr_actor; then the target actor := the actor and an
-                       # evaluation) before the policy's own frames; needs collector.demo_frames, bc_weight and bc_capacity > 0
 shaping: none          # none | distance: potential-based shaping of the critic's targets (navigation), Phi = gamma ** (straight
                        # full-speed steps to the goal); same optimal policies, the critic fits the residual (agents/shaping.py)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)

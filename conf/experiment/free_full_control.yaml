@@ -7,21 +7,17 @@ defaults:
   - override /motor: full_control
   - override /world: free_space
   - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
+  - override /imitation: dp_stay   # 100k frames by the DP (+ OU noise 0.1), then its labels of the policy's own states
+                                   # (DAgger), BC weight 20: validation (seed 7) transport 0.921 vs 0.920 without imitation
+                                   # (target actor, mirror-symmetric), first arrival 0.618 vs 0.619 tau, sigma at lambda
+                                   # 0.194 0.821 vs 0.824a; a second seed (env.seed=1) 0.922, 0.618 tau, 0.821a (docs/RESULTS.md)
 agent:
   preact_l2: 0.0        # no pre-activation penalty: v' may saturate at 1 (full speed)
-  bc_weight: 20.0       # behaviour cloning towards the DP's actions (TD3+BC style), since session 22
 collector:
   total_frames: 600000
-  demo_frames: 100000   # first 100k frames by baseline:dp (+ OU noise 0.1), then the DP labels the policy's own states
-  demo_baseline: dp     # (demo_label, DAgger): validation (seed 7) transport 0.921 vs 0.920 (the session-16 policy,
-  demo_noise: 0.1       # target + mirror), first arrival 0.618 vs 0.619 tau, sigma at lambda 0.194 0.821 vs 0.824a;
-  demo_label: true      # a second seed (env.seed=1) 0.922, 0.618 tau, 0.821a (docs/RESULTS.md)
-  demo_dp:
-    objective: stay     # within +-6.2a of the target the DP minimising the distance over 3 tau (sigma) ...
-    far: transport      # ... beyond its grid the transport DP's controller (the steer rule until session 22)
 train:
   eval:
     target_actor: true  # evaluate the Polyak-averaged target actor too; best.pt = the better of the two
 ship:
   actor: target         # the Polyak-averaged target actor (transport 0.921 vs 0.917 online on the validation run)
-  mirror: false         # since session 22 (true before): mirror-symmetric, sigma 0.829 vs 0.821a, transport equal
+  mirror: false         # mirror-symmetric: sigma 0.829 vs 0.821a, transport equal

@@ -7,15 +7,15 @@ defaults:
   - override /motor: rotor
   - override /world: free_space
   - override /task: localization   # reward for every step within 1a: arrive fast, then stay (serves every free-space protocol)
+  - override /imitation: steer     # 100k frames by the steering rule (+ OU noise 0.1), then BC (weight 5) towards its
+                                   # actions: without them the actor's steering law saturated (bang-bang, transport
+                                   # 0.02 v_max lower)
 motor:
   R: 5.0
 agent:
   preact_l2: 0.0        # no pre-activation penalty (1e-3, 3e-3 and 1e-2 widened the station-keeping circle, docs/RESULTS.md)
-  bc_weight: 5.0        # behaviour cloning on the demonstrations (TD3+BC style)
 collector:
   total_frames: 600000
-  demo_frames: 100000   # first 100k frames by the steering rule (demo_baseline auto, + OU noise 0.1), then BC towards
-  demo_noise: 0.1       # its actions: without them the actor's steering law saturated (bang-bang, transport 0.02 v_max lower)
 train:
   eval:
     target_actor: true  # evaluate the Polyak-averaged target actor too; best.pt = the better of the two

@@ -8,15 +8,14 @@ defaults:
   - override /world: free_space
   - override /task: timed_arrival
   - override /agent: td3   # TD3 (twin critics, delayed actor): 96.9% of arrivals within [T_c, T_c + 1 tau] vs 76.7% with DDPG
+  - override /imitation: dp  # 100k frames by the timed DP (+ OU noise 0.1), then its labels of the policy's own states,
+                             # BC weight 20, as timed_rotor_R5: validation (seed 7, 5000 runs) 99.8% in the window, 0.1%
+                             # early vs 96.4% / 0.0% without imitation and the timed baseline's 99.7% / 0.2%; with the
+                             # timed baseline as demonstrator (imitation=timed) 99.3% / 0.5% (docs/RESULTS.md)
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
-  bc_weight: 20.0       # behaviour cloning towards the DP's actions (TD3+BC style), since session 22
 collector:
   total_frames: 600000
-  demo_frames: 100000   # first 100k frames by the timed DP (baseline:dp, + OU noise 0.1), then the DP labels the
-  demo_baseline: dp     # policy's own states (demo_label), as timed_rotor_R5: validation (seed 7, 5000 runs) 99.8% in
-  demo_noise: 0.1       # the window, 0.1% early vs 96.4% / 0.0% before and the timed baseline's 99.7% / 0.2%; with the
-  demo_label: true      # timed baseline as demonstrator (demo_baseline=timed) 99.3% / 0.5% (docs/RESULTS.md)
 train:
   eval:
     num_episodes: 500

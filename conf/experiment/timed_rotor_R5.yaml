@@ -8,18 +8,17 @@ defaults:
   - override /world: free_space
   - override /task: timed_arrival
   - override /agent: td3   # TD3: 14.1% of arrivals within [T_c, T_c + 1 tau] vs 9.7% with DDPG (docs/RESULTS.md)
+  - override /imitation: timed  # 100k frames by the timed baseline (+ OU noise 0.1), then its labels of the policy's own
+                                # states (DAgger), BC weight 20: validation (seed 7, 5000 runs) 31.8% in the window, 1.1%
+                                # early vs 30.5%, 0.4% with the DP's (imitation=dp; a second training seed 32.0% / 0.8%
+                                # vs 30.4% / 0.5%); the timed baseline 32.5% / 0.8%; the labels: 30.5% vs 27.9% without
+                                # (docs/RESULTS.md)
 motor:
   R: 5.0
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors; full speed matters less here
-  bc_weight: 20.0       # behaviour cloning towards the demonstrator's actions (TD3+BC style); 5 until session 16
 collector:
   total_frames: 600000
-  demo_frames: 100000   # first 100k frames by the timed baseline (baseline:timed, + OU noise 0.1), then BC towards its
-  demo_baseline: timed  # actions; since session 23 (was dp): validation (seed 7, 5000 runs) 31.8% in the window, 1.1%
-  demo_noise: 0.1       # early vs 30.5%, 0.4% with the DP's (a second training seed 32.0% / 0.8% vs 30.4% / 0.5%);
-  demo_label: true      # the timed baseline 32.5% / 0.8% (docs/RESULTS.md). After the demonstrations it labels the
-                        # policy's own states (DAgger), as timed_translator, since session 16: 30.5% vs 27.9% then
 train:
   eval:
     num_episodes: 500

@@ -2,24 +2,23 @@
 # Shipped policy mmtorchrl/pretrained/timed_translator.pt: translator, free space, timed arrival (T_c = 5 tau)
 #   python train.py experiment=timed_translator
 #   python -m mmtorchrl.cli.ship outputs/experiment/timed_translator/<time>/checkpoints/best.pt timed_translator --force
-# Since session 15: TD3 imitating the timed DP controller (baseline:dp) on its own states (DAgger-style
-# demo_label), best.pt by the protocol's in-window fraction at the protocol's distance; 15.9% in the window
-# vs 6.5% for the previous recipe (docs/RESULTS.md#timed-arrival-fig-6). A second seed: docs/RESULTS.md.
+# TD3 imitating the timed DP controller (imitation=dp) on its own states (DAgger-style imitation.label), best.pt by
+# the protocol's in-window fraction at the protocol's distance; 15.9% in the window vs 6.5% for TD3 alone with
+# best.pt by success (docs/RESULTS.md#timed-arrival-fig-6). A second seed: docs/RESULTS.md.
 defaults:
   - _base
   - override /motor: translator
   - override /world: free_space
   - override /task: timed_arrival
   - override /agent: td3
+  - override /imitation: dp
 agent:
   preact_l2: 0.001      # the default: robust against saturated (bang-bang) actors
-  bc_weight: 20.0       # behaviour cloning towards the DP's actions (TD3+BC style)
 collector:
   total_frames: 2000000
-  demo_frames: 200000   # first 200k frames by the dynamic-programming controller (+ OU noise 0.1) ...
-  demo_baseline: dp
-  demo_noise: 0.1
-  demo_label: true      # ... and after them it labels the policy's own states (DAgger): BC on every frame
+imitation:
+  frames: 200000        # first 200k frames by the dynamic-programming controller (+ OU noise 0.1), then its labels
+                        # of the policy's own states (DAgger): BC (weight 20) on every frame
 train:
   eval:
     every_frames: 50000

@@ -7,6 +7,3 @@ eps: 1.0e-6            # added to priorities so no transition gets probability 0
 her_strategy: future   # future: a position reached later in the same episode; final: the episode's last position
 her_ratio: 0.8         # fraction of stored transitions that are relabelled (0.8 = 4 copies per real one; 0 = no HER)
 max_carry: 1000        # longest unfinished episode held back for relabelling (only matters without truncation)
-bc_capacity: 0          # >0: behaviour cloning (agent.bc_weight) draws its own uniform batch of agent.batch_size from a
-                       # separate buffer of this many labelled real transitions (demonstrations, demo_label states; no
-                       # hindsight copies); 0: from the demonstration transitions inside the replay's batch (about 1 in 5)

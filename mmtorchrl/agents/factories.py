@@ -1,10 +1,8 @@
 """One-object factories from the Hydra config, after TorchRL's sota-implementations/ddpg/utils.py."""
 from __future__ import annotations
 
-import re
-
 import torch
-from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer, TensorDictReplayBuffer
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
@@ -13,7 +11,6 @@ from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
 from mmtorchrl.agents.hindsight import RELABEL_KEYS, HindsightRelabeller
 from mmtorchrl.agents.networks import Actor, Critic, NetConfig
-from mmtorchrl.config_rules import check_given
 from mmtorchrl.errors import ConfigError, shown
 
 LOSSES = ("ddpg", "td3")
@@ -61,11 +58,11 @@ def make_exploration_policy(cfg, actor, action_spec, device="cpu"):
     its scale annealed linearly from eps_init to eps_end over anneal_frames; actions clipped to the spec."""
     n = cfg.agent.noise
     anneal = int(n.anneal_frames) if n.anneal_frames else int(cfg.collector.total_frames)
-    ou = _ou_noise(cfg, action_spec, float(n.eps_init), float(n.eps_end), anneal, device)
+    ou = ou_noise(cfg, action_spec, float(n.eps_init), float(n.eps_end), anneal, device)
     return TensorDictSequential(actor, ou), ou
 
 
-def _ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, device):
+def ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, device):
     """TorchRL's OU module with cfg.agent.noise's sigma, theta and dt, its scale going linearly from
     eps_init to eps_end over `anneal` frames."""
     n = cfg.agent.noise
@@ -73,69 +70,6 @@ def _ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, de
         spec=action_spec, sigma=float(n.sigma), theta=float(n.theta), dt=float(n.dt), mu=0.0,
         eps_init=eps_init, eps_end=eps_end, annealing_num_steps=max(int(anneal), 1), safe=True, device=device,
     )
-
-
-class DemoActor(TensorDictModuleBase):
-    """A classical baseline (mmtorchrl.controllers.baselines: the geodesic planner in maps) as a collector
-    policy: writes its clean action to "demo_action" (the behaviour-cloning target) and to "action"
-    (which the OU module after it perturbs)."""
-
-    def __init__(self, baseline, in_keys):
-        super().__init__()
-        self.baseline = baseline
-        self.in_keys = list(in_keys)
-        self.out_keys = ["action", "demo_action"]
-
-    def forward(self, td):
-        self.baseline(td)
-        td.set("demo_action", td.get("action").clone())
-        return td
-
-
-def make_demonstrator(cfg, env) -> DemoActor:
-    """The classical baseline named by collector.demo_baseline (a kind of mmtorchrl.controllers.baselines) as a
-    DemoActor. Build it once per run: `dp` solves its table here (seconds)."""
-    from mmtorchrl.controllers.baselines import BASELINE_KINDS, make_baseline
-    from mmtorchrl.controllers.params import BaselineParams
-
-    keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
-    kind = str(cfg.collector.get("demo_baseline", "auto"))
-    if kind not in BASELINE_KINDS:
-        raise ConfigError(f"collector.demo_baseline: unknown baseline kind {shown(kind)}; allowed: {', '.join(BASELINE_KINDS)}")
-    params = {k: v for k, v in (cfg.collector.get("demo_baseline_params") or {}).items()
-              if v is not None}  # BaselineParams fields (null: the default)
-    check_given(BaselineParams, params, "collector.demo_baseline_params")
-    dp = {k: v for k, v in (cfg.collector.get("demo_dp") or {}).items() if v is not None}  # DPSettings fields
-    settings = None
-    if dp:
-        from mmtorchrl.controllers.dp import DPSettings
-
-        check_given(DPSettings, dp, "collector.demo_dp")
-        if kind != "dp" or env.prepared_map is not None:
-            raise ConfigError(f"collector.demo_dp: the free-space DP's table, for collector.demo_baseline=dp in "
-                              f"world=free_space; got demo_baseline={shown(kind)} in world={shown(env.world)}; "
-                              f"allowed there: all fields null")
-    try:  # the settings' cross-field checks name evaluate's nodes (baseline.*, dp.*): here they are collector's
-        if dp:
-            settings = DPSettings.resolve(env.task.name, env.params, **dp)
-        return DemoActor(make_baseline(env, kind, dp_settings=settings, **params), keys)
-    except ConfigError as exc:
-        msg = re.sub(r"\bbaseline\.", "collector.demo_baseline_params.", str(exc))
-        raise ConfigError(re.sub(r"\bdp\.", "collector.demo_dp.", msg)) from None
-
-
-def make_demo_policy(cfg, demonstrator: DemoActor, action_spec, device="cpu"):
-    """The demonstrator (`make_demonstrator`) + its own OU noise at the fixed scale collector.demo_noise."""
-    scale = float(cfg.collector.demo_noise)  # >= 0: config_rules.TRAIN_RULES
-    ou = _ou_noise(cfg, action_spec, scale, scale, 1, device)
-    return TensorDictSequential(demonstrator, ou)
-
-
-def make_labelled_policy(demonstrator: DemoActor, explore):
-    """collector.demo_label (DAgger-style): the exploration policy acts, and the demonstrator, run
-    first on the same tensordict, labels each of the policy's own states with its clean action
-    ("demo_action", the behaviour-cloning target); the policy then overwrites "action"."""
-    return TensorDictSequential(demonstrator, explore)
 
 
 # ====================================================================
@@ -164,30 +98,17 @@ def make_replay_buffer(cfg, device="cpu"):
     return TensorDictReplayBuffer(storage=storage, batch_size=bs)
 
 
-def make_bc_buffer(cfg, device="cpu"):
-    """replay.bc_capacity > 0: a uniform buffer of labelled real transitions (observation + "demo_action") that
-    behaviour cloning samples its own batch from; None when 0 (BC then uses the replay batch's demonstrations)."""
-    capacity = int(cfg.replay.get("bc_capacity", 0) or 0)
-    if capacity <= 0:
-        return None
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(capacity, device=device), batch_size=int(cfg.agent.batch_size))
-
-
 def make_relabeller(cfg, env, generator=None) -> HindsightRelabeller:
     r = cfg.replay
     return HindsightRelabeller(env.goal_outcome, strategy=r.her_strategy, her_ratio=float(r.her_ratio),
                                max_carry=int(r.max_carry), generator=generator)
 
 
-DEMO_KEYS = ["demo", "demo_action"]  # stored when demonstrations are on: flag and the demonstrator's clean action
-
-
-def replay_keys(net: NetConfig, demos: bool = False) -> list:
+def replay_keys(net: NetConfig, extra=()) -> list:
     """Keys stored in the replay buffer: what the networks read, root and next, plus relabelling keys
-    (and DEMO_KEYS when the run starts with demonstrations)."""
+    and `extra` (imitation's labels)."""
     obs = list(net.in_keys)
-    extra = DEMO_KEYS if demos else []
-    return sorted(set(obs + [("next", k) for k in obs] + ["action"] + RELABEL_KEYS + extra), key=str)
+    return sorted(set(obs + [("next", k) for k in obs] + ["action"] + RELABEL_KEYS + list(extra)), key=str)
 
 
 # ====================================================================

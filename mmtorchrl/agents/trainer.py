@@ -37,12 +37,8 @@ from mmtorchrl.agents.checkpoint import (
 from mmtorchrl.agents.curriculum import DistanceCurriculum
 from mmtorchrl.agents.factories import (
     make_actor_critic,
-    make_bc_buffer,
     make_collector,
-    make_demo_policy,
-    make_demonstrator,
     make_exploration_policy,
-    make_labelled_policy,
     make_loss,
     make_net_config,
     make_optimizer,
@@ -51,6 +47,7 @@ from mmtorchrl.agents.factories import (
     make_train_env,
     replay_keys,
 )
+from mmtorchrl.agents.imitation import make_imitation
 from mmtorchrl.agents.selection import FixedEvalSet, policy_map_figure
 from mmtorchrl.agents.shaping import make_shaping
 from mmtorchrl.config_rules import TRAIN_RULES, check_config
@@ -141,24 +138,8 @@ class Trainer:
         self.loss, self.target_updater = make_loss(cfg, self.actor, self.critic, self.train_env.action_spec)
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
         self.replay = make_replay_buffer(cfg, self.device)
-        self.demo_frames = int(cfg.collector.get("demo_frames", 0) or 0)
-        self.demo_label = bool(cfg.collector.get("demo_label", False))
-        self.bc_weight = float(cfg.agent.get("bc_weight", 0.0) or 0.0)
-        if self.bc_weight > 0 and self.demo_frames == 0 and not self.demo_label:  # (ranges: config_rules.TRAIN_RULES)
-            raise ConfigError(f"agent.bc_weight: behaviour cloning needs collector.demo_frames > 0 or "
-                              f"collector.demo_label=true; got {self.bc_weight} with {self.demo_frames} demo frames")
-        self.labelled = self.demo_frames > 0 or self.demo_label  # replay stores the demo flag and demo_action
-        self.bc_replay = make_bc_buffer(cfg, self.device)  # replay.bc_capacity: BC's own uniform batch, or None
-        if self.bc_replay is not None and not self.bc_weight:
-            raise ConfigError(f"replay.bc_capacity: a behaviour-cloning buffer needs agent.bc_weight > 0; got "
-                              f"{cfg.replay.bc_capacity} with bc_weight {self.bc_weight}; allowed: 0 or bc_weight > 0")
-        self.bc_pretrain = int(cfg.agent.get("bc_pretrain_updates", 0) or 0)
-        if self.bc_pretrain and (self.bc_replay is None or self.demo_frames == 0):
-            raise ConfigError(f"agent.bc_pretrain_updates: pretraining on the demonstrations needs collector.demo_frames > 0 "
-                              f"and replay.bc_capacity > 0 (with agent.bc_weight > 0); got {self.bc_pretrain} with "
-                              f"{self.demo_frames} demo frames and bc_capacity {cfg.replay.get('bc_capacity', 0)}")
-        self._demo_actor = None  # built on first use (_demonstrator)
-        self.keys = replay_keys(self.net, demos=self.labelled)
+        self.imitation = make_imitation(cfg, self.env, self.actor, self.device)  # conf/imitation/, None when off
+        self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
         self.her = make_relabeller(cfg, self.env)
         self.shaping = make_shaping(cfg, self.env)  # agent.shaping: the critic's targets, not the env's reward
         c = t.curriculum
@@ -212,8 +193,8 @@ class Trainer:
             s["overrides"] = list(self.overrides)
         if with_replay:
             s["replay"] = replay_state(self.replay)
-            if self.bc_replay is not None:
-                s["bc_replay"] = replay_state(self.bc_replay)
+            if self.imitation is not None:
+                s.update(self.imitation.state_dict())
         return s
 
     def save(self, name: str, with_replay: bool):
@@ -272,8 +253,8 @@ class Trainer:
         self.best_window = ck.get("best_window", -1.0)
         if "replay" in ck:
             load_replay_state(self.replay, ck["replay"])
-        if "bc_replay" in ck and self.bc_replay is not None:
-            load_replay_state(self.bc_replay, ck["bc_replay"])
+        if self.imitation is not None:
+            self.imitation.load_state_dict(ck)
         set_rng_state(ck["rng"], self.env)
         self.resumed_from = ck["path"]
         if self.overrides is None:
@@ -311,9 +292,9 @@ class Trainer:
                 pre = (pre_activations[0] if len(pre_activations) == 1
                        else self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys]))
                 total = total + coef * pre.pow(2).mean()
-            bc = self._bc_loss(batch)
+            bc = self.imitation.loss(batch) if self.imitation is not None else None
             if bc is not None:
-                total = total + self.bc_weight * bc
+                total = total + bc[0]
         self.check_finite({"critic loss": float(value_loss.detach()), "actor loss": float(out["loss_actor"].detach())})
         total.backward()
         self.opt_critic.step()
@@ -327,76 +308,24 @@ class Trainer:
                "td_error": batch.get("td_error").mean().item(), "t_sample": t_sample,
                "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
         if actor_step and bc is not None:
-            rec["bc_loss"] = bc.item()
+            rec["bc_loss"] = bc[1].item()
         return rec
 
-    def _bc_loss(self, batch):
-        """Behaviour cloning on demonstration transitions (not their hindsight copies, whose goal the
-        demonstrator never aimed at): mean squared distance of the actor's action from the
-        demonstrator's clean action (TD3+BC style, added to the DDPG actor loss). The transitions are
-        the replay batch's labelled ones, or with replay.bc_capacity > 0 a uniform batch of BC's own buffer.
-        None when off or when there is no labelled transition."""
-        if not self.bc_weight:
-            return None
-        if self.bc_replay is not None:
-            if not len(self.bc_replay):
-                return None
-            labelled = self.bc_replay.sample()
-        else:
-            if "demo" not in batch.keys():
-                return None
-            mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
-            if not bool(mask.any()):
-                return None
-            labelled = batch.select(*self.net.in_keys, "demo_action")[mask]
-        a = self.actor.module(*[labelled.get(k) for k in self.net.in_keys])
-        return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
-
-    def pretrain_bc(self, n: int) -> float:
-        """agent.bc_pretrain_updates: n pure behaviour-cloning steps of the actor (its optimizer, uniform
-        batches of the BC buffer), then the loss's target actor set to the actor. Returns the last BC loss."""
-        self.actor.train()
-        bc = torch.tensor(float("nan"))
-        for _ in range(n):
-            bc = self._bc_loss(None)
-            self.opt_actor.zero_grad(set_to_none=True)
-            bc.backward()
-            self.opt_actor.step()
-        with torch.no_grad():
-            self.loss.target_actor_network_params.data.update_(self.loss.actor_network_params.data)
-        self.actor.eval()
-        return float(bc.item())
-
-    def _demonstrator(self):
-        """The run's demonstrator, built on first use and shared by the demonstration frames and the
-        demo_label labelling (one DP table solve, not two)."""
-        if self._demo_actor is None:
-            self._demo_actor = make_demonstrator(self.cfg, self.env)
-        return self._demo_actor
-
     def _batches(self, remaining: int):
-        """(is_demo, batch) pairs: first the demonstrator's frames still owed (collector.demo_frames,
-        counted in self.frames, so a resume continues them), then the policy's."""
-        cfg = self.cfg
-        n_demo = max(0, min(self.demo_frames - self.frames, remaining))
-        if n_demo > 0:  # at the curriculum's final distance, from the collector's first reset on
-            self.env.max_target_distance = self.curriculum.final_distance
-            demo = make_demo_policy(cfg, self._demonstrator(), self.train_env.action_spec, self.device)
-            collector = make_collector(cfg, self.train_env, demo, n_demo, self.device)
-            try:
-                for batch in collector:
-                    yield True, batch
-                    if self.frames >= self.demo_frames:
-                        break
-            finally:
-                collector.shutdown()
+        """(is_demo, batch) pairs: first the demonstrator's frames still owed (imitation.frames, counted in
+        self.frames, so a resume continues them), then the policy's."""
+        im = self.imitation
+        n_demo = im.owed(self.frames, remaining) if im is not None else 0
+        if n_demo > 0:  # at the curriculum's final distance, which they do not advance
+            for batch in im.batches(self.train_env, self.frames, remaining, self.curriculum.final_distance):
+                yield True, batch
             self.her.reset()  # the envs restart with the policy's collector: drop unfinished demo episodes
             self.curriculum.advance(0, self.env)
             remaining -= n_demo
         if remaining <= 0:
             return
-        policy = make_labelled_policy(self._demonstrator(), self.explore) if self.demo_label else self.explore
-        collector = make_collector(cfg, self.train_env, policy, remaining, self.device)
+        policy = im.policy(self.explore) if im is not None else self.explore
+        collector = make_collector(self.cfg, self.train_env, policy, remaining, self.device)
         try:
             for batch in collector:
                 yield False, batch
@@ -434,13 +363,8 @@ class Trainer:
                 # demonstrations run at the curriculum's final distance (set in _batches) and do not advance it
                 dist = self.curriculum.final_distance if is_demo else self.curriculum.advance(ep["episodes"], self.env)
                 t0 = time.perf_counter()
-                if self.labelled:  # BC targets: the demonstrator's frames, and with demo_label the policy's own
-                    has_label = is_demo or self.demo_label
-                    batch.set("demo", torch.full((*batch.shape, 1), has_label, dtype=torch.bool, device=batch.device))
-                    if not has_label:
-                        batch.set("demo_action", torch.zeros_like(batch.get("action")))
-                    elif self.bc_replay is not None:  # BC's own buffer: real labelled states only
-                        self.bc_replay.extend(batch.reshape(-1).select(*self.net.in_keys, "demo_action"))
+                if self.imitation is not None:  # BC targets: the demonstrator's frames, with imitation.label all
+                    self.imitation.label(batch, is_demo)
                 flat = self.her(batch.select(*self.keys))
                 if flat.shape[0]:
                     self.replay.extend(flat.exclude("her_source"))
@@ -454,8 +378,8 @@ class Trainer:
                         logs.append(self.update())
                     self.check_finite()  # before the actor collects or is evaluated
                 pretrain = {}
-                if is_demo and self.bc_pretrain and self.frames >= self.demo_frames:  # the last demonstration batch
-                    pretrain = {"bc_pretrain_loss": self.pretrain_bc(self.bc_pretrain)}  # then evaluated (below)
+                if is_demo and self.frames >= self.imitation.frames:  # the last demonstration batch: then evaluated
+                    pretrain = self.imitation.after_demonstrations(self.opt_actor, self.loss)
                 t_update = time.perf_counter() - t0
                 self.actor.eval()
                 rec = {"frames": self.frames, "episodes": self.curriculum.episodes, "curriculum_distance": dist,

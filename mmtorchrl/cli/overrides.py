@@ -15,7 +15,7 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
     group does not have (`motor=hovercraft`, `-m world=square_channel,foo`), a key the config does
     not have (`train.log.progress=false`), a malformed override (`agent.mlp_hidden=[1,`); and one
     that Hydra accepts but that does nothing: `key={}` on a node with keys, which Hydra merges into
-    it rather than clearing it (`'collector.demo_baseline_params={}'` kept a recipe's rule). Call it
+    it rather than clearing it (`'imitation.demonstrator_params={}'` kept a recipe's rule). Call it
     before the @hydra.main function. Group options come from Hydra's config repository over
     `config_dir` (plugins' groups such as hydra/launcher included); keys from composing
     `config_name` with the overrides (the first value of each sweep). Anything else is left to Hydra.

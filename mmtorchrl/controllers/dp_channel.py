@@ -23,7 +23,7 @@ process on a grid over that box:
 It is a classical controller with full state (the pose), not an observation-only agent, and it
 only knows "go along +y": it is the bar for Fig. 5e's transport, not for reaching a target.
 `ChannelHybridPolicy` (`baseline:dp` in a channel world, also a training demonstrator:
-`collector.demo_baseline=dp`) reaches targets with it: the DP's action while the target lies more
+`imitation.demonstrator=dp`) reaches targets with it: the DP's action while the target lies more
 than `handover` a ahead along +y, the geodesic planner's otherwise.
 """
 from __future__ import annotations

@@ -34,8 +34,8 @@ TINY_TRAIN = ["env.num_envs=8", "env.max_steps=10", "collector.frames_per_batch=
 RUNS = {
     "paper_method": TINY_TRAIN + ["collector.total_frames=512", "agent.mlp_hidden=[32,32]"],
     "imitation_square_rotor_R1": ["experiment=square_rotor_R1"] + TINY_TRAIN + [
-        "collector.total_frames=384", "collector.demo_frames=128", "agent.bc_pretrain_updates=4",
-        "replay.bc_capacity=2000", "env.sensor_size=12", "env.max_steps=20"],
+        "collector.total_frames=384", "imitation.frames=128", "imitation.pretrain_updates=4",
+        "imitation.bc_capacity=2000", "env.sensor_size=12", "env.max_steps=20"],
 }
 
 
