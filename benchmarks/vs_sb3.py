@@ -268,7 +268,7 @@ def mmtorchrl_learner(cfg, side: Side, run_dir: str):
     from mmtorchrl.agents.trainer import Trainer
 
     trainer = Trainer(cfg, run_dir=run_dir)
-    trainer.eval_set = _EvalHook(side, trainer)
+    trainer.selection.eval_set = _EvalHook(side, trainer)
     side.updates = lambda: trainer.updates
     trainer.update, side.update_seconds = _timed(trainer.update)
     return trainer.run

@@ -1,12 +1,18 @@
-"""In-training evaluation: a fixed, seeded set of start/target pairs run by the deterministic
-policy, and the Fig. 2-style policy map (actions over a grid of targets) for TensorBoard."""
+"""In-training evaluation and model selection: a fixed, seeded set of start/target pairs run by the
+deterministic policy (FixedEvalSet), the rule that picks best.pt from its evaluations (ModelSelection),
+and the Fig. 2-style policy map (actions over a grid of targets) for TensorBoard."""
 from __future__ import annotations
+
+import copy
 
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
+from mmtorchrl.agents.checkpoint import target_actor_weights
+from mmtorchrl.envs.factory import make_env
 from mmtorchrl.envs.worlds import check_room, min_distance_or_threshold, sample_start_goal
+from mmtorchrl.errors import ConfigError
 from mmtorchrl.physics.motors import ACTION_NAMES
 
 
@@ -67,6 +73,94 @@ class FixedEvalSet:
             T_c = env.task.T_c
             out["window_rate"] = int((arrival <= T_c + self.window + 1e-6).sum()) / n
         return out
+
+
+def arrival(ev: dict) -> float:
+    """An evaluation's mean arrival time, inf when nothing arrived (NaN)."""
+    a = ev["mean_arrival_time"]
+    return a if a == a else float("inf")
+
+
+class ModelSelection:
+    """best.pt: each evaluation on the fixed set (`evaluate`) is compared with the best so far
+    (`is_better`, by `beats`), which the five best_* trackers hold (saved in every checkpoint). With
+    `target_actor` (train.eval.target_actor) the loss's target actor is evaluated too, in a copy of the
+    actor module, and the better of the two actors is the evaluation's."""
+
+    STATE = {"best_success": -1.0,  # success rate of the best evaluation (-1: none yet)
+             "best_arrival": float("inf"),  # its mean arrival time (breaks success ties)
+             "best_return": -float("inf"),  # its mean return (localization's criterion)
+             "best_actor": "online",  # which actor gave it (train.eval.target_actor)
+             "best_window": -1.0}  # its window rate (train.eval.criterion=window)
+
+    def __init__(self, eval_set: FixedEvalSet | None, actor=None, criterion: str = "success",
+                 terminates_on_arrival: bool = True, target_actor: bool = False):
+        self.eval_set, self.criterion, self.terminates = eval_set, criterion, terminates_on_arrival
+        self.target_actor = copy.deepcopy(actor) if eval_set is not None and target_actor else None
+        self.load_state_dict({})
+
+    def state_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.STATE}
+
+    def load_state_dict(self, state: dict):
+        for k, default in self.STATE.items():
+            setattr(self, k, state.get(k, default))
+
+    def beats(self, ev: dict, ref: dict) -> bool:
+        """Evaluation `ev` beats `ref` if it succeeds more often, or as often and arrives sooner on
+        average (success saturates early in free space; arrival time keeps improving).
+        Localization (no termination) compares the return instead: steps spent within the
+        threshold, which rewards both a fast arrival and staying. train.eval.criterion=window (timed
+        arrival) compares the fraction arriving within [T_c, T_c + train.eval.window] first."""
+        if not self.terminates:
+            return ev["return"] > ref["return"]
+        if self.criterion == "window" and ev["window_rate"] != ref["window_rate"]:
+            return ev["window_rate"] > ref["window_rate"]
+        if ev["success_rate"] != ref["success_rate"]:
+            return ev["success_rate"] > ref["success_rate"]
+        return arrival(ev) < arrival(ref)
+
+    def is_better(self, ev: dict) -> bool:
+        """Whether evaluation `ev` beats the best so far (`beats`), i.e. replaces best.pt."""
+        return self.beats(ev, {"success_rate": self.best_success, "return": self.best_return,
+                               "mean_arrival_time": self.best_arrival, "window_rate": self.best_window})
+
+    def evaluate(self, actor, loss_module) -> tuple[dict, bool]:
+        """Evaluate `actor` (and the loss's target actor) on the fixed set: (the scalars, eval/... and
+        eval_target/..., whether it is the best evaluation so far, which the trackers then hold:
+        the caller writes best.pt)."""
+        ev = self.eval_set.run(actor)
+        rec = {f"eval/{k}": v for k, v in ev.items()}
+        which = "online"
+        if self.target_actor is not None:  # the Polyak average: best.pt may come from it
+            self.target_actor.module.load_state_dict(target_actor_weights(loss_module.state_dict()))
+            ev_target = self.eval_set.run(self.target_actor)
+            rec.update({f"eval_target/{k}": v for k, v in ev_target.items()})
+            if self.beats(ev_target, ev):
+                ev, which = ev_target, "target"
+        better = self.is_better(ev)  # higher success; at equal success, faster arrival
+        if better:
+            self.load_state_dict({"best_success": ev["success_rate"], "best_return": ev["return"],
+                                  "best_arrival": arrival(ev), "best_actor": which,
+                                  "best_window": ev.get("window_rate", -1.0)})
+        return rec, better
+
+
+def make_selection(cfg, env, actor, final_distance: float) -> ModelSelection:
+    """train.eval's evaluation set (none with num_episodes 0; goals up to max_distance, default the
+    curriculum's `final_distance`) and best.pt's rule."""
+    e = cfg.train.eval
+    criterion = str(e.get("criterion", "success"))
+    if criterion == "window" and env.task.name != "timed_arrival":
+        raise ConfigError(f"train.eval.criterion: 'window' needs task=timed_arrival, got task={env.task.name}; "
+                          f"allowed here: success")
+    eval_min = min_distance_or_threshold("train.eval.min_distance", e.get("min_distance"), env.task.threshold)
+    eval_set = None
+    if int(e.num_episodes) > 0:
+        eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes),
+                                float(e.max_distance) if e.max_distance else final_distance, seed=int(e.seed),
+                                min_distance=eval_min, window=float(e.get("window", 1.0)))
+    return ModelSelection(eval_set, actor, criterion, env.task.terminates_on_arrival, bool(e.get("target_actor")))
 
 
 @torch.no_grad()

@@ -8,7 +8,6 @@ on the fixed set, checkpoint.
 from __future__ import annotations
 
 import contextlib
-import copy
 import math
 import random
 import shlex
@@ -32,7 +31,6 @@ from mmtorchrl.agents.checkpoint import (
     rng_state,
     save_checkpoint,
     set_rng_state,
-    target_actor_weights,
 )
 from mmtorchrl.agents.curriculum import DistanceCurriculum
 from mmtorchrl.agents.factories import (
@@ -48,11 +46,10 @@ from mmtorchrl.agents.factories import (
     replay_keys,
 )
 from mmtorchrl.agents.imitation import make_imitation
-from mmtorchrl.agents.selection import FixedEvalSet, policy_map_figure
+from mmtorchrl.agents.selection import make_selection, policy_map_figure
 from mmtorchrl.agents.shaping import make_shaping
 from mmtorchrl.config_rules import TRAIN_RULES, check_config
 from mmtorchrl.envs.factory import make_env
-from mmtorchrl.envs.worlds import min_distance_or_threshold
 from mmtorchrl.errors import ConfigError
 from mmtorchrl.physics.obstacles import set_num_threads
 
@@ -91,12 +88,6 @@ def mean_logs(logs: list) -> dict:
     whose batch held a demonstration; TD3's actor-free steps have no actor terms)."""
     keys = dict.fromkeys(k for d in logs for k in d)
     return {k: float(np.mean([d[k] for d in logs if k in d])) for k in keys}
-
-
-def _arrival(ev: dict) -> float:
-    """An evaluation's mean arrival time, inf when nothing arrived (NaN)."""
-    a = ev["mean_arrival_time"]
-    return a if a == a else float("inf")
 
 
 def _same(a, b) -> bool:
@@ -148,28 +139,11 @@ class Trainer:
                                              enabled=bool(c.enabled), min_distance=2 * self.env.task.threshold)
         self.frames = 0
         self.updates = 0
-        self.best_success = -1.0
-        self.best_arrival = float("inf")  # mean arrival time of the best evaluation (breaks success ties)
-        self.best_return = -float("inf")  # mean return of the best evaluation (localization's criterion)
-        self.best_actor = "online"  # which actor gave best.pt's evaluation (train.eval.target_actor)
-        self.best_window = -1.0  # window rate of the best evaluation (train.eval.criterion=window)
         self.history = []  # per-iteration scalars (also what tests read)
         self.resumed_from = None
         self.interrupted = False  # set by request_stop (Ctrl-C, SIGTERM): run() stops after its batch
         self.stop_signal = None  # the signal that asked for it (None: request_stop() from code)
-        e = t.eval
-        eval_dist = float(e.max_distance) if e.max_distance else self.curriculum.final_distance
-        self.criterion = str(e.get("criterion", "success"))
-        if self.criterion == "window" and self.env.task.name != "timed_arrival":
-            raise ConfigError(f"train.eval.criterion: 'window' needs task=timed_arrival, got task={self.env.task.name}; "
-                              f"allowed here: success")
-        eval_min = min_distance_or_threshold("train.eval.min_distance", e.get("min_distance"), self.env.task.threshold)
-        self.eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), eval_dist,
-                                     seed=int(e.seed), min_distance=eval_min,
-                                     window=float(e.get("window", 1.0))) if int(e.num_episodes) > 0 else None
-        # train.eval.target_actor: evaluate the loss's target actor too, in a copy of the actor module
-        self.target_actor = (copy.deepcopy(self.actor) if self.eval_set is not None and e.get("target_actor")
-                             else None)
+        self.selection = make_selection(cfg, self.env, self.actor, self.curriculum.final_distance)  # best.pt
         if cfg.get("resume"):
             self.load(cfg.resume)
             if (self.run_dir / "checkpoints").is_dir():
@@ -185,9 +159,7 @@ class Trainer:
             "loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
             "opt_critic": self.opt_critic.state_dict(), "ou": self.ou.state_dict(),
             "curriculum": self.curriculum.state_dict(), "rng": rng_state(self.env), "frames": self.frames,
-            "updates": self.updates, "best_success": self.best_success, "best_arrival": self.best_arrival,
-            "best_return": self.best_return, "best_actor": self.best_actor, "best_window": self.best_window,
-            "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
+            "updates": self.updates, **self.selection.state_dict(), "config": OmegaConf.to_container(self.cfg, resolve=True), "run_dir": str(self.run_dir),
         }
         if self.overrides is not None:
             s["overrides"] = list(self.overrides)
@@ -246,11 +218,8 @@ class Trainer:
                 group["lr"] = float(lr)
         self.ou.load_state_dict(ck["ou"])
         self.curriculum.load_state_dict(ck["curriculum"])
-        self.frames, self.updates, self.best_success = ck["frames"], ck["updates"], ck["best_success"]
-        self.best_arrival = ck.get("best_arrival", float("inf"))
-        self.best_return = ck.get("best_return", -float("inf"))
-        self.best_actor = ck.get("best_actor", "online")
-        self.best_window = ck.get("best_window", -1.0)
+        self.frames, self.updates = ck["frames"], ck["updates"]
+        self.selection.load_state_dict(ck)
         if "replay" in ck:
             load_replay_state(self.replay, ck["replay"])
         if self.imitation is not None:
@@ -397,25 +366,13 @@ class Trainer:
                     rec["time/sample"] = rec.pop("t_sample") * len(logs)
                     rec["time/update"] = t_update - rec["time/sample"]
                 if self.frames >= next_eval or self.frames >= total or pretrain:
-                    if self.eval_set is not None:
-                        ev = self.eval_set.run(self.actor)
-                        rec.update({f"eval/{k}": v for k, v in ev.items()})
-                        which = "online"
-                        if self.target_actor is not None:  # the Polyak average: best.pt may come from it
-                            self.target_actor.module.load_state_dict(target_actor_weights(self.loss.state_dict()))
-                            ev_target = self.eval_set.run(self.target_actor)
-                            rec.update({f"eval_target/{k}": v for k, v in ev_target.items()})
-                            if self.beats(ev_target, ev):
-                                ev, which = ev_target, "target"
+                    if self.selection.eval_set is not None:
+                        evaluation, best = self.selection.evaluate(self.actor, self.loss)
+                        rec.update(evaluation)
                         if writer is not None:
                             writer.add_figure("eval/policy_map", policy_map_figure(
                                 self.actor, self.net, self.device, title=f"{self.frames} frames"), self.frames)
-                        if self.is_better(ev):  # higher success; at equal success, faster arrival
-                            self.best_success = ev["success_rate"]
-                            self.best_return = ev["return"]
-                            self.best_arrival = _arrival(ev)
-                            self.best_actor = which
-                            self.best_window = ev.get("window_rate", -1.0)
+                        if best:
                             self.save("best.pt", with_replay=False)
                     if self.frames >= next_eval:
                         next_eval += eval_every
@@ -476,30 +433,11 @@ class Trainer:
         self.interrupted = True
         self.stop_signal = signum
 
-    def beats(self, ev: dict, ref: dict) -> bool:
-        """Evaluation `ev` beats `ref` if it succeeds more often, or as often and arrives sooner on
-        average (success saturates early in free space; arrival time keeps improving).
-        Localization (no termination) compares the return instead: steps spent within the
-        threshold, which rewards both a fast arrival and staying. train.eval.criterion=window (timed
-        arrival) compares the fraction arriving within [T_c, T_c + train.eval.window] first."""
-        if not self.env.task.terminates_on_arrival:
-            return ev["return"] > ref["return"]
-        if self.criterion == "window" and ev["window_rate"] != ref["window_rate"]:
-            return ev["window_rate"] > ref["window_rate"]
-        if ev["success_rate"] != ref["success_rate"]:
-            return ev["success_rate"] > ref["success_rate"]
-        return _arrival(ev) < _arrival(ref)
-
-    def is_better(self, ev: dict) -> bool:
-        """Whether evaluation `ev` beats the best so far (`beats`), i.e. replaces best.pt."""
-        return self.beats(ev, {"success_rate": self.best_success, "return": self.best_return,
-                               "mean_arrival_time": self.best_arrival, "window_rate": self.best_window})
-
     def summary(self) -> dict:
         evals = [h for h in self.history if "eval/success_rate" in h]
         s = {"frames": self.frames, "updates": self.updates, "episodes": self.curriculum.episodes,
-             "replay_size": len(self.replay), "best_actor": self.best_actor,
-             "best_eval_success": self.best_success if self.best_success >= 0 else None,  # None: no evaluation ran
+             "replay_size": len(self.replay), "best_actor": self.selection.best_actor,
+             "best_eval_success": self.selection.best_success if self.selection.best_success >= 0 else None,  # None: none ran
              "run_dir": str(self.run_dir),
              "interrupted": self.interrupted, "stop_signal": self.stop_signal}
         if evals:

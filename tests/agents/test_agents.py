@@ -266,14 +266,11 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
 
 
 def test_best_checkpoint_rule_success_then_arrival_time():
-    from types import SimpleNamespace
+    from mmtorchrl.agents.selection import ModelSelection
 
-    from mmtorchrl.agents.trainer import Trainer
-
-    t = Trainer.__new__(Trainer)  # only the bookkeeping fields are needed
-    t.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
-    t.best_success, t.best_arrival, t.best_return = -1.0, float("inf"), -float("inf")
-    t.criterion, t.best_window = "success", -1.0
+    t = ModelSelection(None)  # the rule and its trackers, without an evaluation set
+    assert (t.best_success, t.best_arrival, t.best_return, t.best_actor, t.best_window) == (
+        -1.0, float("inf"), -float("inf"), "online", -1.0)
 
     def step(success, arrival):
         better = t.is_better({"success_rate": success, "mean_arrival_time": arrival})
@@ -289,17 +286,52 @@ def test_best_checkpoint_rule_success_then_arrival_time():
     assert step(1.0, 6.0)
 
     # localization (no termination): the return (steps within the threshold) decides
-    t.env.task.terminates_on_arrival = False
+    t.terminates = False
     assert t.is_better({"success_rate": 0.5, "mean_arrival_time": 9.0, "return": 40.0})
     t.best_return = 40.0
     assert not t.is_better({"success_rate": 1.0, "mean_arrival_time": 1.0, "return": 39.0})
     assert t.is_better({"success_rate": 0.0, "mean_arrival_time": 1.0, "return": 41.0})
 
     # train.eval.criterion=window (timed arrival): the in-window fraction first, then success, then arrival
-    t.env.task.terminates_on_arrival = True
+    t.terminates = True
     t.criterion = "window"
     t.best_success, t.best_arrival, t.best_window = 0.99, 13.0, 0.12
     assert not t.is_better({"success_rate": 1.0, "mean_arrival_time": 10.0, "window_rate": 0.11})
     assert t.is_better({"success_rate": 0.9, "mean_arrival_time": 15.0, "window_rate": 0.13})
     assert t.is_better({"success_rate": 1.0, "mean_arrival_time": 15.0, "window_rate": 0.12})  # tie: success
     assert not t.is_better({"success_rate": 0.99, "mean_arrival_time": 14.0, "window_rate": 0.12})  # then arrival
+
+
+def test_model_selection_evaluates_both_actors_and_keeps_the_winner():
+    """ModelSelection.evaluate: the online actor's evaluation (eval/...) and, with target_actor, the
+    loss's target actor loaded into a copy of the actor (eval_target/...); the better one becomes best
+    (trackers, best_actor) only when it beats the best so far; the trackers round-trip a checkpoint."""
+    from types import SimpleNamespace
+
+    from mmtorchrl.agents.selection import ModelSelection
+
+    actor = torch.nn.Linear(2, 1)
+    target = {"weight": torch.full((1, 2), 7.0), "bias": torch.zeros(1)}
+    loss = SimpleNamespace(state_dict=lambda: {f"target_actor_network_params.module.{k}": v for k, v in target.items()})
+    runs = []
+
+    class Fixed:  # the evaluation of an actor: success 0.5, or 0.75 for the one with the target weights
+        def run(self, policy):
+            runs.append(policy)
+            good = bool((getattr(policy, "module", policy).weight == 7.0).all())
+            return {"success_rate": 0.75 if good else 0.5, "return": 1.0, "mean_arrival_time": 3.0}
+
+    wrapped = SimpleNamespace(module=actor)
+    sel = ModelSelection(Fixed(), wrapped, target_actor=True)
+    assert sel.target_actor is not wrapped and sel.target_actor.module is not actor  # a copy
+    rec, best = sel.evaluate(actor, loss)
+    assert best and rec["eval/success_rate"] == 0.5 and rec["eval_target/success_rate"] == 0.75
+    assert (sel.best_actor, sel.best_success, sel.best_arrival) == ("target", 0.75, 3.0)
+    assert runs[0] is actor and runs[1] is sel.target_actor
+    target["weight"] = torch.zeros(1, 2)  # now neither actor beats 0.75: nothing changes
+    rec, best = sel.evaluate(actor, loss)
+    assert not best and rec["eval_target/success_rate"] == 0.5 and sel.best_success == 0.75
+    again = ModelSelection(None)
+    again.load_state_dict(sel.state_dict())
+    assert again.state_dict() == sel.state_dict() == {"best_success": 0.75, "best_arrival": 3.0, "best_return": 1.0,
+                                                      "best_actor": "target", "best_window": -1.0}

@@ -86,13 +86,9 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     last_a, last_b = (load_checkpoint(tmp_path / r / "checkpoints" / "last.pt") for r in "ab")
     assert all(torch.equal(last_a["actor"][k], last_b["actor"][k]) for k in last_a["actor"])
     # best.pt is the best evaluation over both actors, replayed with the trainer's own rule
-    from types import SimpleNamespace
+    from mmtorchrl.agents.selection import ModelSelection
 
-    from mmtorchrl.agents.trainer import Trainer
-
-    rule = Trainer.__new__(Trainer)
-    rule.env = SimpleNamespace(task=SimpleNamespace(terminates_on_arrival=True))
-    rule.criterion = "success"
+    rule = ModelSelection(None, criterion="success", terminates_on_arrival=True)
     best, best_actor, best_frames = None, None, None
     for h in evals:
         ev = {k: h[f"eval/{k}"] for k in ("success_rate", "return", "mean_arrival_time")}
@@ -122,12 +118,12 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
     conf = cfg("task=timed_arrival", "task.T_c=0.3", "train.eval.min_distance=2.0", "train.eval.max_distance=2.0",
                "train.eval.criterion=window", "train.eval.num_episodes=16", "env.max_steps=20")
     tr = Trainer(conf, run_dir=tmp_path)
-    d = (tr.eval_set.goal - tr.eval_set.pose[:, :2]).norm(dim=-1)
+    d = (tr.selection.eval_set.goal - tr.selection.eval_set.pose[:, :2]).norm(dim=-1)
     torch.testing.assert_close(d, torch.full_like(d, 2.0))
     tr.run()
     evals = [h for h in tr.history if "eval/window_rate" in h]
     assert len(evals) == 2
-    assert tr.best_window == max(h["eval/window_rate"] for h in evals)
+    assert tr.selection.best_window == max(h["eval/window_rate"] for h in evals)
     # window_rate by hand: noise-free full control facing its goal at full speed (2a per control step) arrives
     # 3.5a away at t = 0.2 tau and 30a away at t = 1.5 tau; with T_c = 0.1 the first is in [T_c, T_c + 1], the
     # second late (a success, not in the window); with T_c = 0.3 the first is early (neither)
@@ -148,7 +144,7 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
     assert run(0.3, 3.5) == (0.0, 0.0)
     assert run(0.1, 30.0, window=1.5) == (1.0, 1.0)  # arrival at 1.5 tau is inside [0.1, 1.6]
     # train.eval.window reaches the evaluation set; a width <= 0 or not a number is a one-line error
-    assert Trainer(cfg("task=timed_arrival", "train.eval.window=1.5"), run_dir=tmp_path / "w").eval_set.window == 1.5
+    assert Trainer(cfg("task=timed_arrival", "train.eval.window=1.5"), run_dir=tmp_path / "w").selection.eval_set.window == 1.5
     for bad in ("0", "-1", "wide"):
         with pytest.raises(ConfigError, match="train.eval.window"):
             Trainer(cfg("task=timed_arrival", f"train.eval.window={bad}"), run_dir=tmp_path / "w2")
