@@ -1,8 +1,9 @@
-"""Bad input, systematically: every leaf of train.py's and evaluate.py's composed configs and every
-keyword of MotorEnv and the gymnasium envs, given values that are wrong for it (wrong type, out of
-range, nan/inf, empty lists, unicode, 10 000-character values), plus unknown keys, group options and
-malformed grammar. Each must end in one `error: <field>: ...` line and exit status 2 (a ConfigError
-in library code), with no traceback and nothing written into the run dir.
+"""Bad input, systematically: every leaf of train.py's and evaluate.py's composed configs, given
+values that are wrong for it (wrong type, out of range, nan/inf, empty lists, unicode, 10 000-character
+values), plus unknown keys, group options, malformed grammar and malformed map files (the keywords of
+MotorEnv and the gymnasium envs: tests/envs/test_env_keywords.py). Each must end in one
+`error: <field>: ...` line and exit status 2 (a ConfigError in library code), with no traceback and
+nothing written into the run dir.
 
 The in-process path is the scripts' own: `mmtorchrl.cli.check_overrides` (grammar, keys, group
 options; train.py and evaluate.py call it before Hydra starts), the config composed with the
@@ -334,87 +335,6 @@ def test_an_unknown_key_in_every_node_is_one_line(capsys):
         for argv in _structural(BASES[name], ["motor"] if name == "config" else ["evaluate"], every_node=True):
             if argv.endswith(".nope=1") and argv.count(".") == 1:
                 assert script_refusal(conf, name, [argv], capsys).startswith(argv.partition("=")[0] + ":"), argv
-
-
-# ---- MotorEnv and the gymnasium envs: every keyword ------------------------------------------------
-
-ENV_KINDS = {  # MotorEnv's keywords and what each takes
-    "motor": ("full_control", "rotor", "translator"), "R": ">0|null", "world": "world",
-    "task": ("navigation", "localization", "timed_arrival"), "num_envs": "int>=1", "lam": ">=0|null",
-    "brownian": "bool", "max_steps": "int>=1|null", "device": "device", "seed": "int>=0|null", "D_t": ">=0|null",
-    "translational_noise": "bool|null", "rotational_noise": "bool|null", "periodic": "bool",
-    "sensor_size": "int>=2", "threshold": ">0", "T_c": ">=0", "target_range": ">0",
-    "max_target_distance": ">0|null", "min_target_distance": ">=threshold|null",
-    "backend": ("auto", "torch", "numba"),
-}
-GYM_KINDS = {"obs_mode": ("heading", "target"), "include_sensor": "bool|null"}
-VECTOR_KINDS = {"num_envs": "int>=1", "autoreset_mode": ("NextStep", "SameStep")}
-
-
-def python_bad_values(kind) -> list:
-    """Python values that `kind` refuses (as bad_values, for keyword arguments)."""
-    common = ["π", "ü", "🚀", "x" * LONG, [1], {"x": 1}]
-    if isinstance(kind, tuple):
-        return ["nope", "", 1, kind[0].upper(), [kind[0]], *common] + ([] if None in kind else [None])
-    base, _, null = kind.partition("|")
-    out = [] if null else [None]
-    if base in ("world", "device"):
-        return out + [*common, "", 1, "moon" if base == "world" else "tpu",
-                      *(["/no/such/map.png", "no_such.npy"] if base == "world" else ["cuda:x", "meta"])]
-    if base == "bool":
-        return out + ["maybe", "yes", "false", 1, 0, 1.0, [True], *common]
-    out += ["abc", "1", True, False, float("nan"), float("inf"), -float("inf"), 10**400, *common]
-    if base.startswith("int"):
-        out += [1.5, 2**63, -2**63, 1e30] + ([int(base[len("int>="):]) - 1] if ">=" in base else [])
-    else:
-        out += {">0": [0, -1.0], ">=0": [-1e-9], ">=threshold": [0.5, -1]}.get(base, [])
-    return out
-
-
-def test_every_bad_keyword_of_motor_env_is_one_line():
-    from mmtorchrl.envs import MotorEnv
-
-    failures = []
-    for kw, kind in ENV_KINDS.items():
-        for value in python_bad_values(kind):
-            try:
-                MotorEnv(**{kw: value})
-                failures.append(f"{kw}={_short(repr(value))}: accepted")
-            except ConfigError as e:
-                msg = str(e)
-                if "\n" in msg or len(msg) > 600 or not names_field(msg, kw):
-                    failures.append(f"{kw}={_short(repr(value))}: {_short(msg)}")
-            except Exception as e:
-                failures.append(f"{kw}={_short(repr(value))}: {type(e).__name__}: {_short(str(e))}")
-    assert not failures, f"{len(failures)}:\n" + "\n".join(failures[:40])
-    with pytest.raises(ConfigError, match=r"^env\.lam / D_t: give at most one"):
-        MotorEnv(lam=0.1, D_t=1.0)
-
-
-def test_every_bad_keyword_of_the_gym_envs_is_one_line():
-    import gymnasium
-
-    import mmtorchrl.envs.gym  # noqa: F401  (registers the ids)
-
-    single, vector = "mmtorchrl/Rotor-FreeSpace-v0", "mmtorchrl/FullControl-FreeSpace-Localization-v0"
-    cases = [(gymnasium.make, single, kw, v) for kw, kind in {**ENV_KINDS, **GYM_KINDS}.items()
-             if kw not in ("num_envs", "motor", "world", "task") for v in python_bad_values(kind)]
-    cases += [(gymnasium.make, single, kw, v) for kw in ("motor", "world", "task") for v in ("nope", 1, "π")]
-    cases += [(gymnasium.make, single, "num_envs", 4), (gymnasium.make, single, "nope", 1)]  # one motor; unknown
-    cases += [(lambda i, **k: gymnasium.make_vec(i, vectorization_mode="vector_entry_point", **k), vector, kw, v)
-              for kw, kind in VECTOR_KINDS.items() for v in python_bad_values(kind)]
-    failures = []
-    for make, env_id, kw, value in cases:
-        try:
-            make(env_id, **{kw: value}).close()
-            failures.append(f"{env_id} {kw}={_short(repr(value))}: accepted")
-        except ConfigError as e:
-            msg = str(e)
-            if "\n" in msg or len(msg) > 600 or not (names_field(msg, kw) or msg.startswith("env keywords: unknown")):
-                failures.append(f"{env_id} {kw}={_short(repr(value))}: {_short(msg)}")
-        except Exception as e:
-            failures.append(f"{env_id} {kw}={_short(repr(value))}: {type(e).__name__}: {_short(str(e))}")
-    assert not failures, f"{len(failures)} of {len(cases)}:\n" + "\n".join(failures[:40])
 
 
 # ---- the scripts themselves ------------------------------------------------------------------------

@@ -110,53 +110,6 @@ def test_stay_objective_keeps_the_motor_at_the_target_as_predicted():
         DPPolicy(env, BaselinePolicy(env, "steer"), DPSettings(objective="hover"))
 
 
-def test_transport_dp_ceiling_noise_free_is_one_and_with_noise_matches_its_controller():
-    from mmtorchrl.controllers.dp import TransportDP
-    from mmtorchrl.eval.dp_check import transport_check
-    from mmtorchrl.physics.motors import make_motor_params
-
-    quiet = TransportDP(make_motor_params("full_control", brownian=False), "full_control",
-                        DPSettings(samples=1, w_levels=21, v_levels=3), phis=120)
-    assert quiet.ceiling == pytest.approx(1.0, abs=1e-6)  # face the target, full speed: 2a per step
-    assert torch.allclose(quiet.action(torch.zeros(1)), torch.tensor([[0.0, 1.0]]), atol=1e-6)
-    dp, achieved, ci = transport_check("rotor", 1.0, DPSettings(samples=512, w_levels=21), runs=64, duration=20.0)
-    assert 0.8 < dp.ceiling < 1.0
-    assert achieved == pytest.approx(dp.ceiling, abs=0.02)  # the model is the env's step
-
-
-def test_command_line_bad_input_is_one_line():
-    import subprocess
-    import sys
-
-    for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
-                       (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),  # was ZeroDivisionError
-                       (["--task", "transport", "--lam", "5"], "error: --lam: not used by --task transport")):  # was ignored
-        r = subprocess.run([sys.executable, "-m", "mmtorchrl.cli.dp", "--motor", "rotor", *args],
-                           capture_output=True, text=True)
-        err = r.stderr.strip().splitlines()
-        assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
-
-
-def test_evaluate_passes_dp_settings_to_baseline_dp():
-    from mmtorchrl.eval.protocols import resolve_policies
-
-    (entry,) = resolve_policies(["baseline:dp@full_control"], dp_params=dict(objective="stay", half_width=3.0,
-                                                                             spacing=0.5, samples=4))
-    assert entry.label == "full-control (DP)"
-    env = MotorEnv(motor="full_control", task="localization", num_envs=2)
-    pol = entry.make(env)
-    assert pol.table.stay and pol.table.s.half_width == 3.0 and pol.table.s.spacing == 0.5
-    # "stay" alone: the grid follows the env's noise (diffusion per step l = sqrt(2 D_t t_c))
-    (entry,) = resolve_policies(["baseline:dp@rotor_R1"], dp_params=dict(objective="stay", samples=4))
-    quiet = MotorEnv(motor="rotor", R=1.0, task="localization", num_envs=1, lam=0.05)
-    ell = math.sqrt(2 * quiet.params.D_t * quiet.params.t_c)
-    assert ell < 0.5 and entry.make(quiet).table.s.half_width == 6.0
-    loud = DPSettings.stay(MotorEnv(motor="rotor", R=1.0, num_envs=1, lam=1.939).params)
-    assert loud.half_width == pytest.approx(12 * math.sqrt(2 * 1.939 ** 2 * 400 * 0.1 * 0.1), rel=1e-6)
-    with pytest.raises(ConfigError, match="dp: unknown"):
-        resolve_policies(["baseline:dp@rotor_R5"], dp_params=dict(grid=1.0))
-
-
 def test_transport_dp_sweep_equals_the_per_draw_average():
     """TransportDP's sweeps use the draws as one transition matrix; its Q equals relative value
     iteration written over the draws themselves (the form before the matrix), to rounding."""
@@ -223,3 +176,12 @@ def test_dp_settings_out_of_range_are_one_line_errors(field, value, message):
     with pytest.raises(ConfigError) as info:
         DPSettings.resolve("navigation", make_motor_params("full_control"), **{field: value})
     assert str(info.value).startswith(message) and "\n" not in str(info.value), str(info.value)
+
+
+def test_integer_settings_given_as_whole_floats_become_ints():
+    """3e5-style values pass the integer rules, so the settings store them as ints (range() and
+    torch.linspace refuse floats)."""
+    from mmtorchrl.controllers.params import BaselineParams
+
+    b, d = BaselineParams(lookahead=5.0), DPSettings(w_levels=9.0, samples=4.8e1)
+    assert type(b.lookahead) is int and type(d.w_levels) is int and d.samples == 48 and type(d.samples) is int

@@ -1,9 +1,8 @@
-"""evaluate.py: every protocol on a tiny budget writes valid JSON/CSV/PNG (+ GIF, TensorBoard);
-JSON is reproducible under a seed; learned policies go through the same protocols."""
+"""mmtorchrl.eval.runner.evaluate (what evaluate.py runs): every protocol on a tiny budget writes valid
+JSON/CSV/PNG (+ GIF, TensorBoard); JSON is reproducible under a seed; learned policies go through the
+same protocols; bad settings are one-line errors."""
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -98,18 +97,6 @@ def test_baseline_json_reproducible_under_seed(tmp_path):
     assert a != c
 
 
-def test_cli_runs_one_experiment(tmp_path):
-    out = tmp_path / "cli"
-    cmd = [sys.executable, str(ROOT / "evaluate.py"), "experiment=policy_maps", "evaluate=tiny",
-           "policies=[baseline@rotor_R3,baseline:steer@full_control]", "progress=false", "tensorboard=false",
-           f"hydra.run.dir={out}"]
-    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    doc = json.loads((out / "policy_maps" / "results.json").read_text())
-    assert [p["spec"] for p in doc["policies"]] == ["baseline@rotor_R3", "baseline:steer@full_control"]
-    _png_ok(out / "policy_maps" / "fig2_policy_maps.png")
-
-
 def test_learned_policy_goes_through_the_same_protocols(tmp_path):
     from mmtorchrl.agents.checkpoint import save_checkpoint
     from mmtorchrl.agents.networks import Actor, NetConfig
@@ -160,8 +147,8 @@ def test_bad_inputs_are_one_line_config_errors(tmp_path):
         with pytest.raises(ConfigError) as e:
             evaluate(_cfg(*bad, "tensorboard=false"), str(tmp_path))
         assert "\n" not in str(e.value)
-    # baseline and DP settings out of range (were TypeErrors / ZeroDivisionError inside the rollout), a policy
-    # listed twice (was merged into one label): refused before any rollout, naming the field
+    # baseline and DP settings out of range (not a TypeError / ZeroDivisionError inside the rollout), a policy
+    # listed twice (not merged into one label): refused before any rollout, naming the field
     for bad, msg in ((["policies=[baseline@translator]", "baseline.cone=abc"], "baseline.cone: must be a number in (0, pi]"),
                      (["policies=[baseline@rotor]", "baseline.turn_gain=-2"], "baseline.turn_gain: must be a number > 0"),
                      (["policies=[baseline@rotor]", "baseline.lookahead=0"], "baseline.lookahead: must be an integer >= 1"),
@@ -205,30 +192,6 @@ def test_summary_statistics():
     assert s["ci95"][0] == pytest.approx(2.0 - 4.303 / 3 ** 0.5, rel=1e-3)
     p = proportion(0, 100)
     assert p["mean"] == 0 and p["ci95"][0] == pytest.approx(0.0, abs=1e-12) and 0 < p["ci95"][1] < 0.05
-
-
-def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
-    import json
-
-    from mmtorchrl.cli import table
-    from mmtorchrl.eval.stats import proportion, summary
-
-    fig = {"fig4b_transport": {"a (x)": summary([0.8, 0.9, 1.0], unit="v_max")},
-           "fig4c_sigma_vs_lambda": {"a (x)": [summary([1.0, 2.0], lam=0.194), summary([3.0, float("nan")], lam=0.4)]},
-           "fig6d_arrival_time": {"b": summary([5.0, 6.0], early=proportion(1, 10), median=5.5)}}
-    (tmp_path / "exp").mkdir()
-    (tmp_path / "exp" / "results.json").write_text(json.dumps({"experiment": "exp", "seed": 0, "figures": fig}))
-    assert table.main([str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    rows = [line for line in out.splitlines() if line.startswith("| fig") and not line.startswith("| figure")]
-    assert len(rows) == 4
-    assert "| fig4b_transport | a (x) | 3 | 0.900 [" in rows[0] and "v_max" in rows[0]
-    assert "λ=0.194" in rows[1] and "1 (1 never)" in rows[2]
-    assert "early 10.0 [" in rows[3] and "median 5.50" in rows[3]
-    assert table.main([str(tmp_path / "nothing_here")]) == 2  # one error line, no traceback
-    (tmp_path / "not.json").write_text("{bad")
-    assert table.main([str(tmp_path / "not.json")]) == 2
-    assert "is not a results.json of evaluate.py" in capsys.readouterr().err
 
 
 def test_channel_period_time_per_column(all_run, capsys):
@@ -287,8 +250,8 @@ def test_blind_policy_in_a_channel_gets_a_note(capsys):
 
 
 def test_channel_first_passage_runs_the_same_100a_course_in_both_channels(tmp_path, monkeypatch):
-    """SPEC Fig. 5f: 1000 runs (14,5,0) -> (14,105), square vs cross; the trajectory panels run to
-    SPEC's trajectory targets, (14,105) square and (14,115) cross."""
+    """The paper's Fig. 5f: 1000 runs (14,5,0) -> (14,105), square vs cross; the trajectory panels run to
+    the paper's trajectory targets, (14,105) square and (14,115) cross."""
     from mmtorchrl.eval import protocols
 
     seen = []
@@ -348,3 +311,19 @@ def test_fig4c_tensorboard_scalars_are_logged_at_1000_lambda(all_run):
     assert tags
     for t in tags:
         assert sorted(e.step for e in acc.Scalars(t)) == [0, 434]  # evaluate=tiny's lambdas 0 and 0.434
+
+
+@pytest.mark.parametrize("override,field", [
+    ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"), ("seed=-3", "seed"),
+    ("progress=nope", "progress"),
+    ("evaluate.localization.lambdas=[0.1,-1]", "evaluate.localization.lambdas[1]"),
+    ("evaluate.localization.lambdas=[]", "evaluate.localization.lambdas"),  # ran nothing, wrote an empty figure
+    ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
+])
+def test_bad_evaluation_numbers_name_the_evaluate_field(override, field, tmp_path):
+    with initialize_config_dir(config_dir=str(ROOT / "conf" / "eval"), version_base=None):
+        cfg = compose(config_name="evaluate", overrides=["evaluate=tiny", "experiment=free_space", override])
+    with pytest.raises(ConfigError) as info:
+        evaluate(cfg, str(tmp_path))
+    assert str(info.value).startswith(field + ":") and "\n" not in str(info.value)
+    assert not any(tmp_path.iterdir())

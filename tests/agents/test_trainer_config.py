@@ -1,0 +1,43 @@
+"""The Trainer refuses a bad training setting before any work: one line naming the field, nothing written."""
+import os
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from mmtorchrl import ConfigError
+
+CONF = os.path.join(os.path.dirname(__file__), "..", "..", "conf")
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("override,field,allowed", [
+    ("agent.batch_size=0", "agent.batch_size", "an integer >= 1"),
+    ("agent.gamma=2", "agent.gamma", "(0, 1]"),
+    ("agent.lr_actor=abc", "agent.lr_actor", "a number > 0"),
+    ("collector.total_frames=-5", "collector.total_frames", "an integer >= 1"),
+    ("collector.updates_per_batch=1.5", "collector.updates_per_batch", "an integer >= 0"),
+    ("replay.beta=1.5", "replay.beta", "[0, 1]"),
+    ("train.threads=0", "train.threads", "or null"),
+    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0 or null"),
+    ("agent.mlp_hidden=[64,0]", "agent.mlp_hidden[1]", "an integer >= 1"),
+    ("agent.mlp_hidden=[]", "agent.mlp_hidden", "a non-empty list"),
+    ("agent.loss_function=huber", "agent.loss_function", "allowed: l2, smooth_l1, l1"),
+    ("env.seed=-1", "env.seed", "an integer >= 0"),  # not numpy's "expected non-negative integer" traceback
+    ("env.brownian=maybe", "env.brownian", "true or false"),  # a non-empty string is true in Python
+    ("world.periodic=yes", "world.periodic", "true or false"),
+    ("train.logger.progress=off", "train.logger.progress", "true or false"),
+    ("train.eval.target_actor=both", "train.eval.target_actor", "true or false"),
+    ("ship.actor=ema", "ship.actor", "allowed: online, target, best"),
+])
+def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+
+    with pytest.raises(ConfigError) as info:
+        Trainer(_cfg(override), run_dir=tmp_path)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(field + ":") and allowed in msg, msg
+    assert not any(tmp_path.iterdir())  # nothing written
