@@ -36,10 +36,10 @@ def _rollout(env, policy, pose, goal, steps):
 def test_the_shipped_line_up_is_listed():
     assert set(NAMES) <= {f[:-5] for f in os.listdir(os.path.join(CONF, "experiment"))}, \
         "every shipped policy has its recipe in conf/experiment/"
-    issue5 = {f"{w}_{m}" for w in ("free", "square", "cross", "timed") for m in ("full_control", "translator")}
-    issue5 |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
+    line_up = {f"{w}_{m}" for w in ("free", "square", "cross", "timed") for m in ("full_control", "translator")}
+    line_up |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
                "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
-    assert set(NAMES) == issue5 and len(NAMES) == 16  # issue 5's line-up, nothing missing
+    assert set(NAMES) == line_up and len(NAMES) == 16  # the whole line-up, nothing missing
 
 
 @pytest.mark.parametrize("name", NAMES)

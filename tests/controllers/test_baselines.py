@@ -1,4 +1,4 @@
-"""Classical baselines: the policy interface, vectorisation, sanity floors of SPEC's evaluation."""
+"""Classical baselines: the policy interface, vectorisation, sanity floors of the paper's evaluation."""
 import math
 
 import pytest

@@ -282,7 +282,7 @@ def _drive(env, action, steps, pose=None):
 
 
 def test_action_mapping_of_each_motor_through_the_env():
-    """SPEC Eqs. 1-3 as the env maps the normalised action: a noise-free rotor with w' = 1 circles
+    """The paper's Eqs. 1-3 as the env maps the normalised action: a noise-free rotor with w' = 1 circles
     with radius R (within 1%); a translator keeps its heading and advances v_max t_c per step;
     full-control (w', v') = (0, 1) advances v_max t_c; out-of-range actions act as the clipped ones."""
     R = 3.0
@@ -331,7 +331,7 @@ def test_brownian_switches_act_separately():
 
 
 def test_an_action_of_another_motors_size_is_a_one_line_error():
-    """A rotor's policy output (w',) stepped in a full-control env was an IndexError inside the kernel."""
+    """A rotor's policy output (w',) stepped in a full-control env is refused before the kernel."""
     from mmtorchrl import ConfigError
 
     env = MotorEnv("full_control", num_envs=3)

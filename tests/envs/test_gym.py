@@ -159,7 +159,7 @@ def test_sb3_her_replay_buffer_unchanged():
 def test_bad_keywords_options_and_actions_are_one_line_errors():
     """The id fixes motor, world and task (gymnasium would let a keyword replace them silently);
     num_envs on a single env, unknown keywords or reset options, actions and poses of the wrong size,
-    goals that do not broadcast: one ConfigError line each (were TypeErrors or torch reshape errors)."""
+    goals that do not broadcast: one ConfigError line each, not a TypeError or torch reshape error."""
     import gymnasium
 
     import mmtorchrl.envs.gym  # noqa: F401  (registers the ids)

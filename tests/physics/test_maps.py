@@ -1,10 +1,10 @@
-"""The paper's channels pixel by pixel, built here from SPEC's 'Channels' numbers alone."""
+"""The paper's channels pixel by pixel, built here from the paper's channel dimensions alone."""
 import numpy as np
 import pytest
 
 from mmtorchrl.physics import cross_channel, square_channel
 
-CROSS = [  # SPEC's 10x10 concave shape, rows top to bottom
+CROSS = [  # the paper's 10x10 concave shape, rows top to bottom
     "1100000011", "1110000111", "0111111110"] + ["0011111100"] * 4 + ["0111111110", "1110000111", "1100000011"]
 
 

@@ -1,4 +1,4 @@
-"""Physics kernels against theory (SPEC Eqs. 1-3; units a, tau = 1/D_r)."""
+"""Physics kernels against theory (the paper's Eqs. 1-3; units a, tau = 1/D_r)."""
 import math
 
 import pytest
