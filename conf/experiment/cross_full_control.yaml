@@ -3,7 +3,7 @@
 #   python train.py experiment=cross_full_control
 #   python -m mmtorchrl.cli.ship outputs/experiment/cross_full_control/<time>/checkpoints/best.pt cross_full_control --force   (exports as ship: below)
 defaults:
-  - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, demo_label
+  - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, imitation.label
   - override /motor: full_control
   - override /world: cross_channel
   - override /task: navigation

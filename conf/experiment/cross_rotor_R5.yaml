@@ -3,7 +3,7 @@
 #   python train.py experiment=cross_rotor_R5
 #   python -m mmtorchrl.cli.ship outputs/experiment/cross_rotor_R5/<time>/checkpoints/best.pt cross_rotor_R5 --force
 defaults:
-  - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, demo_label
+  - _planner_bc           # 200k planner demonstrations, BC (weight 20) from its own buffer, 12k pure-BC steps, imitation.label
   - override /motor: rotor
   - override /world: cross_channel
   - override /task: navigation
