@@ -31,7 +31,7 @@ CONF = str(ROOT / "conf")
     ("train.py", "device=cuda", "error: device: no such config key (did you mean env.device?)"),
     ("train.py", "world=map", "error: world.name: world=map needs the map file: world=map world.name=path/to/map.png"),
     ("train.py", "world=maps/maze.png", "error: world: unknown option 'maps/maze.png'; allowed: cross_channel, free_space, "
-                                        "map, square_channel (a map file: world=map world.name=maps/maze.png)"),
+                                        "map, random, square_channel (a map file: world=map world.name=maps/maze.png)"),
     ("evaluate.py", "evaluate.budget=3", "error: evaluate.budget: no such config key; keys of evaluate:"),
     # accepted by Hydra but a no-op: it merges {} into the recipe's dict, which keeps every key it had
     ("train.py", "experiment=cross_translator imitation.demonstrator_params={}",
