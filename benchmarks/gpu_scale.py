@@ -123,7 +123,7 @@ def tiny_trainer(world: str, device: str, batch_size: int, num_envs: int, run_di
     overrides = [f"world={world}", f"env.device={device}", f"env.num_envs={num_envs}",
                  f"collector.frames_per_batch={fpb}", f"collector.total_frames={2 * fpb}",
                  "collector.updates_per_batch=1", f"collector.warmup_transitions={batch_size}",
-                 f"agent.batch_size={batch_size}", "train.eval.every_frames=0", "train.logger.tensorboard=false",
+                 f"agent.batch_size={batch_size}", "train.eval.every_frames=0", "train.logger.backend=none",
                  "train.logger.progress=false", "train.checkpoint.every_frames=0",
                  "train.checkpoint.save_replay=false", "env.max_steps=20", *extra]
     with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base=None):

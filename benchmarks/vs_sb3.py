@@ -205,7 +205,7 @@ def compose_config(args):
     if args.eval_episodes:
         cfg.train.eval.num_episodes = int(args.eval_episodes)
     cfg.train.threads = int(args.threads)
-    cfg.train.logger.tensorboard = False
+    cfg.train.logger.backend = "none"
     cfg.train.logger.progress = False
     cfg.train.checkpoint.every_frames = 0
     cfg.train.checkpoint.save_replay = False

@@ -42,8 +42,12 @@ train:
     window: 1.0           # timed arrival: width of that window in tau (eval/window_rate); keep it equal to
                           # evaluate.timed_arrival.window (conf/eval/evaluate/paper.yaml) to select for the protocol
     target_actor: false   # also evaluate the loss's target actor (eval_target/ in TensorBoard); best.pt = best of both
-  logger:
-    tensorboard: true     # TensorBoard event files in <run dir>/tb (train/, eval/, time/, hparams, policy map)
+  logger:                 # through TorchRL's loggers (mmtorchrl/agents/loggers.py)
+    backend: tensorboard  # tensorboard: <run dir>/tb (train/, eval/, time/ scalars, config, hparams, policy map; what
+                          # `python -m mmtorchrl.cli.runlog` and the learning curve read) | csv: <run dir>/csv/scalars/
+                          # | wandb (pip install -e ".[wandb]"; WANDB_MODE=offline) | mlflow (".[mlflow]": <run dir>/mlruns)
+                          # | none
+    project: mmtorchrl    # wandb project / mlflow experiment name
     progress: true        # tqdm progress bar with frames, success rate and speed
   checkpoint:
     every_frames: 50000   # write checkpoints/last.pt every this many frames (and at the end); best.pt at each best eval

@@ -37,7 +37,8 @@ KINDS = {
 TRAIN_RULES = {
     "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
     "agent.channels_last": "bool", "agent.bf16": "bool", "agent.mirror": "bool", "replay.prioritized": "bool",
-    "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
+    "train.curriculum.enabled": "bool", "train.logger.progress": "bool",
+    "train.logger.backend": ("tensorboard", "csv", "wandb", "mlflow", "none"),
     "train.checkpoint.save_replay": "bool", "train.eval.target_actor": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0",

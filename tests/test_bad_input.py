@@ -76,6 +76,7 @@ TRAIN_KINDS, EVALUATE_KINDS = _kinds()
 # Leaves given no generated bad values, and why.
 EXCLUDED = {
     "resume": "a checkpoint path: checkpoint (.pt) loading has its own tests (tests/agents/test_checkpoint_safety.py)",
+    "train.logger.project": "a name (wandb's project, mlflow's experiment): any value is one",
 }
 
 UNICODE = ["'π'", "'ü'", "'🚀'"]  # quoted: unquoted, they are malformed overrides (MALFORMED below)

@@ -89,6 +89,9 @@ def _pinned_requires_python():
     return found, absent
 
 
+# packages named only by optional extras (wandb, mlflow): not installed by `pip install -e .`
+EXTRAS_ONLY = ({canonicalize_name(Requirement(r).name) for reqs in PROJECT.get("optional-dependencies", {}).values()
+                for r in reqs} - {canonicalize_name(Requirement(r).name) for r in PROJECT["dependencies"]})
 PYTHONS = [Version(f"3.{minor}.{micro}") for minor in range(0, 21) for micro in range(0, 25)]
 
 
@@ -106,6 +109,7 @@ def test_requires_python_admits_this_python_and_none_that_a_pinned_package_refus
 def test_requires_python_refuses_no_python_that_every_pinned_package_supports():
     ours = SpecifierSet(PROJECT["requires-python"])
     found, absent = _pinned_requires_python()
+    absent = [n for n in absent if n not in EXTRAS_ONLY]  # an optional extra's package: installed with it
     if absent:  # their Requires-Python is unknown here, and may be what makes ours tighter
         pytest.skip(f"pinned but not installed here: {', '.join(sorted(absent))}")
     too_narrow = [f"Python {v}: every pinned package supports it, requires-python '{ours}' refuses it"

@@ -15,7 +15,7 @@ CONF = str(ROOT / "conf")
 TINY = ["env.num_envs=8", "env.max_steps=16", "collector.total_frames=256", "collector.frames_per_batch=128",
         "collector.updates_per_batch=2", "collector.warmup_transitions=32", "agent.batch_size=16",
         "agent.mlp_hidden=[16,16]", "replay.capacity=1000", "train.eval.every_frames=256",
-        "train.eval.num_episodes=4", "train.logger.tensorboard=false", "train.logger.progress=false",
+        "train.eval.num_episodes=4", "train.logger.backend=none", "train.logger.progress=false",
         "train.checkpoint.every_frames=0", "train.threads=1"]
 
 

@@ -1,66 +1,99 @@
-"""What a training run shows while it runs: TensorBoard events in <run dir>/tb (train/, eval/, time/
-scalars, the config, hparams, the policy map; train.logger.tensorboard), the tqdm progress bar
-(train.logger.progress) and the figures drawn into the run dir at the end."""
+"""What a training run shows while it runs, through TorchRL's logger interface
+(`torchrl.record.loggers.get_logger`, `Logger.log_scalar`, `Logger.log_hparams`): train.logger.backend
+tensorboard (events in <run dir>/tb: train/, eval/ and time/ scalars, the config, hparams, the policy
+map), csv (<run dir>/csv/scalars/<tag>.csv, one `step,value` line per logged value), wandb or mlflow
+(optional extras), or none; the tqdm progress bar (train.logger.progress) and the figures drawn into
+the run dir at the end.
+"""
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 import sys
 import time
 
 from omegaconf import OmegaConf
 
+from mmtorchrl.errors import ConfigError
+
+BACKENDS = ("tensorboard", "csv", "wandb", "mlflow", "none")
+FOLDERS = {"tensorboard": "tb", "csv": "csv", "wandb": "wandb", "mlflow": "mlruns"}  # in the run dir
+EXTRAS = ("wandb", "mlflow")  # backends whose package is an optional extra of pyproject.toml
+
+
+def make_logger(cfg, run_dir):
+    """TorchRL's logger for train.logger.backend, writing under the run dir; None for none. A backend whose
+    package is not installed is a one-line ConfigError naming the extra to install."""
+    backend = str(cfg.train.logger.backend)  # one of BACKENDS (config_rules.TRAIN_RULES)
+    if backend == "none":
+        return None
+    if backend in EXTRAS and importlib.util.find_spec(backend) is None:
+        raise ConfigError(f"train.logger.backend: {backend} is not installed; install it with "
+                          f"`pip install -e \".[{backend}]\"`")
+    from torchrl.record.loggers import get_logger
+
+    project = str(cfg.train.logger.project)
+    if backend == "wandb":  # offline with WANDB_MODE=offline; runs under <run dir>/wandb
+        return get_logger("wandb", str(run_dir), run_dir.name, wandb_kwargs={
+            "project": project, "dir": str(run_dir), "config": OmegaConf.to_container(cfg, resolve=True)})
+    if backend == "mlflow":  # the run dir's own file store, <run dir>/mlruns, experiment train.logger.project
+        os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")  # mlflow 3 refuses a file store without it
+        return get_logger("mlflow", str(run_dir / FOLDERS["mlflow"]), project)
+    return get_logger(backend, str(run_dir), FOLDERS[backend])
+
 
 class RunLogger:
-    """The run's TensorBoard writer, or nothing with train.logger.tensorboard=false."""
+    """The run's logger (`make_logger`), or nothing with train.logger.backend=none."""
 
     def __init__(self, cfg, run_dir, resumed: bool):
-        self.writer = None
-        if cfg.train.logger.tensorboard:
-            from torch.utils.tensorboard import SummaryWriter
-
-            self.writer = SummaryWriter(log_dir=str(run_dir / "tb"))
-            if not resumed:
-                self.writer.add_text("config", "```\n" + OmegaConf.to_yaml(cfg, resolve=True) + "\n```")
+        self.backend = str(cfg.train.logger.backend)
+        self.logger = make_logger(cfg, run_dir)
+        self.tensorboard = self.logger.experiment if self.backend == "tensorboard" else None  # a SummaryWriter
+        if self.tensorboard is not None and not resumed:
+            self.tensorboard.add_text("config", "```\n" + OmegaConf.to_yaml(cfg, resolve=True) + "\n```")
 
     @property
     def enabled(self) -> bool:
-        return self.writer is not None
+        return self.logger is not None
 
     def scalars(self, rec: dict, step: int):
         """The numbers of `rec` at `step`, tagged train/<key> unless the key has a namespace (eval/, time/)."""
-        if self.writer is None:
+        if self.logger is None:
             return
         for k, v in rec.items():
             if k == "frames" or not isinstance(v, (int, float)) or (isinstance(v, float) and math.isnan(v)):
                 continue
-            self.writer.add_scalar(k if "/" in k else f"train/{k}", v, step)
+            self.logger.log_scalar(k if "/" in k else f"train/{k}", v, step)
 
     def figure(self, tag: str, make_figure, step: int):
-        """`make_figure()` (a matplotlib figure, drawn only when there is a writer) at `step`."""
-        if self.writer is not None:
-            self.writer.add_figure(tag, make_figure(), step)
+        """`make_figure()` (a matplotlib figure, drawn only for TensorBoard) at `step`."""
+        if self.tensorboard is not None:
+            self.tensorboard.add_figure(tag, make_figure(), step)
 
-    def finish(self, cfg, summary: dict):
-        """The run's hyperparameters with its best and final evaluation success, then close."""
-        if self.writer is None:
+    def finish(self, cfg, summary: dict, step: int):
+        """The run's hyperparameters (`log_hparams`, the flattened config) and its best and final
+        evaluation success (hparam/ scalars at the last frame), then close."""
+        if self.logger is None:
             return
         hp = {k: v for k, v in _flat(OmegaConf.to_container(cfg, resolve=True)).items()
               if isinstance(v, (int, float, str, bool))}
-        best = summary["best_eval_success"]
-        self.writer.add_hparams(hp, {"hparam/best_eval_success": float("nan") if best is None else best,
-                                     "hparam/final_eval_success": summary.get("final_eval_success", float("nan"))},
-                                run_name="hparams")
-        self.writer.close()
+        self.logger.log_hparams(hp)
+        for name in ("best_eval_success", "final_eval_success"):
+            if summary.get(name) is not None:
+                self.logger.log_scalar(f"hparam/{name}", summary[name], step)
+        self.logger.shutdown()
 
 
 def run_figures(run_dir, make_policy_map):
-    """learning_curve.png (from the run's TensorBoard events, so all of a resumed run) and policy_map.png
-    (`make_policy_map()`, the final actor's) in the run dir. A figure that fails to draw costs a warning,
-    not the finished run."""
+    """policy_map.png (`make_policy_map()`, the final actor's) and, with TensorBoard's events (which hold all
+    of a resumed run), learning_curve.png in the run dir. A figure that fails to draw costs a warning, not
+    the finished run."""
     from mmtorchrl.agents.runlog import learning_curve, save_figure
 
     try:
-        learning_curve(run_dir)
+        if (run_dir / FOLDERS["tensorboard"]).is_dir():
+            learning_curve(run_dir)
         save_figure(make_policy_map(), run_dir / "policy_map.png")
     except Exception as e:  # noqa: BLE001
         print(f"warning: run figures not drawn ({type(e).__name__}: {e})", file=sys.stderr)

@@ -9,7 +9,7 @@ run's TensorBoard events.
     python -m mmtorchrl.cli.runlog outputs/multirun/<time> --plot  # + sweep_curves.png: every run's evaluations
 
 Every training run draws learning_curve.png into its run dir when it ends (train.py; needs
-train.logger.tensorboard=true), from the same events, so a resumed run's figure covers all of it.
+train.logger.backend=tensorboard), from the same events, so a resumed run's figure covers all of it.
 
 Wall-clock is measured from the run's first logged scalar (the end of its first collected batch),
 so it leaves out start-up (imports, numba compilation: seconds) and counts everything after it:
@@ -31,7 +31,8 @@ def _events(run_dir):
 
     tb = Path(run_dir) / "tb"
     if not tb.is_dir():
-        raise ConfigError(f"run dir: no TensorBoard folder {tb} (train.logger.tensorboard=false, or not a run dir)")
+        raise ConfigError(f"run dir: no TensorBoard folder {tb}; runlog reads the TensorBoard events that "
+                          f"train.logger.backend=tensorboard writes (another backend or none, or not a run dir)")
     ea = EventAccumulator(str(tb), size_guidance={"scalars": 0})
     log = logging.getLogger("tensorboard")  # its INFO "No path found after <file>" ends every run's output
     level = log.level

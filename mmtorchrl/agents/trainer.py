@@ -201,7 +201,7 @@ class Trainer:
             bar.close()
         s = self.summary()
         if log.enabled:
-            log.finish(cfg, s)
+            log.finish(cfg, s, self.frames)
             run_figures(self.run_dir, lambda: policy_map_figure(self.actor, self.net, self.device,
                                                                 title=f"{self.frames} frames"))
         return s

@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     one_run = (Path(a.run_dir) / "tb").is_dir()
     is_run = one_run or (Path(a.run_dir) / "checkpoints").is_dir()  # a sweep dir holds run folders, not checkpoints/
     try:
-        if is_run and not one_run:  # a run trained with train.logger.tensorboard=false: the run-dir message
+        if is_run and not one_run:  # a run trained with another train.logger.backend: the run-dir message
             _events(a.run_dir)
         if not one_run and a.first is not None:
             raise ConfigError("--first: for one run dir (a sweep's table has a row per run; give one of its runs)")

@@ -70,7 +70,7 @@ def test_a_crafted_checkpoint_is_refused_by_every_library_entry_point_and_its_co
         "load_policy(run dir)": lambda: mmtorchrl.load_policy(run),
         "evaluate's policies=[...]": lambda: resolve_policies([str(evil)]),
         "resume= (train.py's command line)": lambda: resume_argv([f"resume={run}"]),
-        "resume= (Trainer)": lambda: Trainer(cfg(f"resume={evil}", "train.logger.tensorboard=false"),
+        "resume= (Trainer)": lambda: Trainer(cfg(f"resume={evil}", "train.logger.backend=none"),
                                              run_dir=tmp_path / "new"),
     }
     for where, call in calls.items():
@@ -112,7 +112,7 @@ def test_every_shipped_policy_and_a_fresh_runs_checkpoints_load_without_unpickli
     for f in shipped:
         torch.load(f, weights_only=True)  # torch's own restricted unpickler, nothing allow-listed
         mmtorchrl.load_policy(f.stem)
-    train(cfg("train.logger.tensorboard=false"), run_dir=tmp_path)
+    train(cfg("train.logger.backend=none"), run_dir=tmp_path)
     for name in ("last.pt", "best.pt"):
         ck = torch.load(tmp_path / "checkpoints" / name, weights_only=True)
         assert ck["format"] == FORMAT and ck["frames"] > 0
@@ -170,12 +170,12 @@ def test_rng_state_round_trips_through_a_weights_only_file(tmp_path):
 def _old_style_checkpoint(tmp_path) -> Path:
     """A training checkpoint as mmtorchrl wrote them with pickled numpy state and TorchRL segment trees."""
     run = tmp_path / "old"
-    train(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run)
+    train(cfg("train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=run)
     last = run / "checkpoints" / "last.pt"
     ck = torch.load(last, weights_only=True)
     n = ck["rng"]["numpy"]
     ck["rng"]["numpy"] = (n["kind"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached_gaussian"])
-    tr = Trainer(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0", f"resume={last}"),
+    tr = Trainer(cfg("train.logger.backend=none", "train.eval.num_episodes=0", f"resume={last}"),
                  run_dir=tmp_path / "x")
     ck["replay"] = tr.replay.state_dict()  # holds the segment-tree objects themselves
     torch.save(ck, last)
@@ -201,7 +201,7 @@ def test_older_checkpoints_load_or_say_how_to_convert_them(tmp_path, capsys):
     convert_main([str(last), "--trust"])
     assert "converted:" in capsys.readouterr().out
     torch.load(last, weights_only=True)
-    tr = Trainer(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0", "collector.total_frames=320",
+    tr = Trainer(cfg("train.logger.backend=none", "train.eval.num_episodes=0", "collector.total_frames=320",
                       f"resume={last}"), run_dir=tmp_path / "y")
     assert tr.frames == 256 and len(tr.replay) > 0
     assert tr.run()["frames"] == 320
@@ -229,7 +229,7 @@ def test_empty_truncated_or_foreign_pt_files_are_one_line(tmp_path, content):
 def test_a_full_disk_or_unwritable_folder_is_one_line_and_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
     import mmtorchrl.agents.checkpoint as checkpoint
 
-    tr = Trainer(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0", "collector.total_frames=512",
+    tr = Trainer(cfg("train.logger.backend=none", "train.eval.num_episodes=0", "collector.total_frames=512",
                       "train.checkpoint.every_frames=256"), run_dir=tmp_path)
     real_save = torch.save
     saves = []
@@ -255,7 +255,7 @@ def test_a_full_disk_or_unwritable_folder_is_one_line_and_keeps_the_previous_che
     blocked = tmp_path / "blocked"
     blocked.mkdir()
     (blocked / "checkpoints").write_text("a file where the checkpoints folder should be")
-    tr = Trainer(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=blocked)
+    tr = Trainer(cfg("train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=blocked)
     with pytest.raises(ConfigError, match=r"checkpoint: cannot write .*last.pt") as info:
         tr.run()
     assert "\n" not in str(info.value)
@@ -263,10 +263,10 @@ def test_a_full_disk_or_unwritable_folder_is_one_line_and_keeps_the_previous_che
 
 def test_a_non_finite_loss_stops_the_run_in_one_line_and_never_writes_a_nan_checkpoint(tmp_path):
     run = tmp_path / "run"
-    train(cfg("train.logger.tensorboard=false", "collector.total_frames=256"), run_dir=run)
+    train(cfg("train.logger.backend=none", "collector.total_frames=256"), run_dir=run)
     good = {k: load_checkpoint(run / "checkpoints" / k) for k in ("last.pt", "best.pt")}
     # a learning rate so large that one Adam step sends the weights to inf: the next loss is NaN
-    tr = Trainer(cfg("train.logger.tensorboard=false", "collector.total_frames=1024", "agent.lr_actor=1e30",
+    tr = Trainer(cfg("train.logger.backend=none", "collector.total_frames=1024", "agent.lr_actor=1e30",
                       "agent.lr_critic=1e30", f"resume={run}"), run_dir=tmp_path / "new")
     with pytest.raises(NonFiniteError) as info:
         tr.run()
@@ -278,7 +278,7 @@ def test_a_non_finite_loss_stops_the_run_in_one_line_and_never_writes_a_nan_chec
         assert now["frames"] == ck["frames"]
         assert all(torch.isfinite(v).all() for v in now["actor"].values())
     # weights that turn non-finite while the loss stays finite are caught before anything is saved
-    tr = Trainer(cfg("train.logger.tensorboard=false", "collector.total_frames=1024", f"resume={run}"),
+    tr = Trainer(cfg("train.logger.backend=none", "collector.total_frames=1024", f"resume={run}"),
                  run_dir=tmp_path / "new2")
     update = tr.update
 
@@ -313,7 +313,7 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
     left, and the result is the one any resume from that checkpoint gives (same numbers)."""
     run = tmp_path / "run"
     launched = TINY + ["motor=rotor", "collector.total_frames=2048", "train.checkpoint.every_frames=64",
-                       "train.eval.every_frames=0", "train.logger.tensorboard=false", f"hydra.run.dir={run}"]
+                       "train.eval.every_frames=0", "train.logger.backend=none", f"hydra.run.dir={run}"]
     p = _train_py(launched, tmp_path)
     last = run / "checkpoints" / "last.pt"
     deadline = time.monotonic() + 240
@@ -338,7 +338,7 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
     assert not (run / "outputs").exists() and not (tmp_path / "outputs").exists()  # no second run dir
     # the same checkpoint resumed again (in-process, from the copy) gives the same weights
     tr = Trainer(cfg("motor=rotor", "collector.total_frames=2048", "train.checkpoint.every_frames=64",
-                      "train.eval.every_frames=0", "train.logger.tensorboard=false", f"resume={twin}"), run_dir=twin)
+                      "train.eval.every_frames=0", "train.logger.backend=none", f"resume={twin}"), run_dir=twin)
     assert tr.frames == frames
     tr.run()
     a, b = _actor(last), _actor(twin / "checkpoints" / "last.pt")
@@ -355,7 +355,7 @@ def test_resume_argv_relaunches_with_the_runs_overrides_and_these_on_top(tmp_pat
     from mmtorchrl.cli.overrides import resume_argv
 
     run = tmp_path / "run"
-    train(cfg("motor=rotor", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run,
+    train(cfg("motor=rotor", "train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=run,
           overrides=["motor=rotor", "motor.R=3", "+extra.note=1", "collector.total_frames=256"])
     assert resume_argv(["motor=rotor"]) == ["motor=rotor"]  # no resume=: the command line as it is
     got = resume_argv(["-c", "job", f"resume={run}", "collector.total_frames=512", "extra.note=2"])

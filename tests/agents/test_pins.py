@@ -30,7 +30,7 @@ BASELINES = ["baseline@full_control", "baseline@rotor_R1", "baseline@rotor_R3", 
 TINY_TRAIN = ["env.num_envs=8", "env.max_steps=10", "collector.frames_per_batch=64", "collector.updates_per_batch=2",
               "collector.warmup_transitions=64", "agent.batch_size=16", "replay.capacity=4000",
               "train.eval.every_frames=128", "train.eval.num_episodes=4", "train.checkpoint.every_frames=0",
-              "train.logger.progress=false", "train.logger.tensorboard=false"]
+              "train.logger.progress=false", "train.logger.backend=none"]
 RUNS = {
     "paper_method": TINY_TRAIN + ["collector.total_frames=512", "agent.mlp_hidden=[32,32]"],
     "imitation_square_rotor_R1": ["experiment=square_rotor_R1"] + TINY_TRAIN + [

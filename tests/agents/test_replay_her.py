@@ -152,7 +152,7 @@ def test_trainer_update_writes_the_losss_td_error_as_priority(tmp_path):
 
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(cfg("train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("train.logger.backend=none"), run_dir=tmp_path)
     tr.run()
     sampler = tr.replay.sampler
     n = len(tr.replay)

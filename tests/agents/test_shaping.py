@@ -91,7 +91,7 @@ def test_training_with_shaping_runs_and_stores_the_env_reward(tmp_path):
     batch is shaped) and the loss inside `Trainer.update` receives the shaped rewards, r + gamma Phi(s') - Phi(s)."""
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(cfg("agent.shaping=distance", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("agent.shaping=distance", "train.logger.backend=none"), run_dir=tmp_path)
     s = tr.run()
     assert s["updates"] > 0
     stored = tr.replay.sample()["next", "reward"]

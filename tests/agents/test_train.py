@@ -57,9 +57,9 @@ def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
 
 
 def test_same_seed_same_first_losses(tmp_path):
-    a = train(cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "a")["history"]
-    b = train(cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "b")["history"]
-    c = train(cfg("train.logger.tensorboard=false", "env.seed=1"), run_dir=tmp_path / "c")["history"]
+    a = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "a")["history"]
+    b = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "b")["history"]
+    c = train(cfg("train.logger.backend=none", "env.seed=1"), run_dir=tmp_path / "c")["history"]
     first = [(h["critic_loss"], h["actor_loss"]) for h in a if "critic_loss" in h]
     assert first and first == [(h["critic_loss"], h["actor_loss"]) for h in b if "critic_loss" in h]
     assert first != [(h["critic_loss"], h["actor_loss"]) for h in c if "critic_loss" in h]
@@ -73,7 +73,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
     over = ("train.eval.every_frames=64", "collector.total_frames=448")
-    a = train(cfg(*over, "train.logger.tensorboard=false"), run_dir=tmp_path / "a")
+    a = train(cfg(*over, "train.logger.backend=none"), run_dir=tmp_path / "a")
     b = train(cfg(*over, "train.eval.target_actor=true"), run_dir=tmp_path / "b")
     evals = [h for h in b["history"] if "eval/success_rate" in h]
     assert len(evals) == 7 and all("eval_target/success_rate" in h and "eval_target/return" in h for h in evals)
@@ -181,13 +181,13 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
     from mmtorchrl.agents.trainer import Trainer
 
     first, other = tmp_path / "first", tmp_path / "other"
-    train(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=first)
+    train(cfg("train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=first)
     before = load_checkpoint(first / "checkpoints" / "last.pt")["frames"]
     with pytest.raises(ConfigError, match="already holds a run's checkpoints; resume="):
-        Trainer(cfg("train.logger.tensorboard=false"), run_dir=first)  # a fresh run into it: refused
+        Trainer(cfg("train.logger.backend=none"), run_dir=first)  # a fresh run into it: refused
     assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == before
     # resume= from a new (Hydra) run dir: the run continues where it was
-    tr = Trainer(cfg("collector.total_frames=512", f"resume={first}", "train.logger.tensorboard=false",
+    tr = Trainer(cfg("collector.total_frames=512", f"resume={first}", "train.logger.backend=none",
                       "train.eval.num_episodes=0"), run_dir=other)
     assert tr.run_dir == first.resolve()
     assert tr.run()["run_dir"] == str(first.resolve())
@@ -205,7 +205,7 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
     from mmtorchrl.agents.trainer import Trainer
 
     run = tmp_path / "run"
-    train(cfg("motor=rotor", "motor.R=3", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run)
+    train(cfg("motor=rotor", "motor.R=3", "train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=run)
     ck = run / "checkpoints" / "last.pt"
     cases = [(["motor=rotor", "motor.R=3", "agent.mlp_hidden=[16]"],
               "agent.mlp_hidden=[32, 32], config has agent.mlp_hidden=[16]"),
@@ -217,7 +217,7 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
              (["motor=rotor", "motor.R=3", "env.sensor_size=12"], "env.sensor_size=30, config has env.sensor_size=12")]
     for overrides, msg in cases:
         with pytest.raises(ConfigError) as info:
-            Trainer(cfg(*overrides, f"resume={ck}", "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+            Trainer(cfg(*overrides, f"resume={ck}", "train.logger.backend=none"), run_dir=tmp_path / "new")
         assert msg in str(info.value) and "\n" not in str(info.value), str(info.value)
     assert load_checkpoint(ck)["frames"] == 256  # nothing written over
 
@@ -227,7 +227,7 @@ def test_a_stop_asked_for_during_the_last_batch_leaves_a_finished_run(tmp_path):
     reports no stop signal (train.py exits 0, a scheduler does not requeue it)."""
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(cfg("train.eval.num_episodes=0", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("train.eval.num_episodes=0", "train.logger.backend=none"), run_dir=tmp_path)
     update = tr.update
 
     def update_then_stop():
@@ -244,7 +244,7 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
 
     tr = Trainer(cfg("collector.total_frames=6400", "train.checkpoint.every_frames=0", "train.eval.num_episodes=0",
-                      "train.logger.tensorboard=false"), run_dir=tmp_path)
+                      "train.logger.backend=none"), run_dir=tmp_path)
     update = tr.update
 
     def update_then_ctrl_c():  # a real SIGINT to this process, as Ctrl-C sends it, mid-batch
@@ -260,7 +260,7 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     ck = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert ck["frames"] == s["frames"] and ck["updates"] == s["updates"] and "replay" in ck
     tr2 = Trainer(cfg("collector.total_frames=6400", f"resume={tmp_path}", "train.eval.num_episodes=0",
-                       "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+                       "train.logger.backend=none"), run_dir=tmp_path / "new")
     assert tr2.frames == s["frames"] and len(tr2.replay) == s["replay_size"]
 
 
@@ -324,7 +324,7 @@ def test_ou_exploration_is_per_env_reset_at_is_init_annealed_and_clipped(tmp_pat
         a = clipped(TensorDict(obs=torch.zeros(n, 1), is_init=torch.ones(n, 1, dtype=torch.bool), batch_size=[n]))["action"]
     assert spec.is_in(a) and (a <= 1.0).all()
 
-    tr = Trainer(cfg("agent.noise.anneal_frames=512", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("agent.noise.anneal_frames=512", "train.logger.backend=none"), run_dir=tmp_path)
     tr.run()  # 256 frames collected: the scale is halfway from 1.0 to 0.1
     assert float(tr.ou.eps) == pytest.approx(1.0 - 0.9 * 256 / 512, abs=1e-5)
 

@@ -11,7 +11,7 @@ from mmtorchrl.agents.trainer import train
 # T_d = 1000 episodes (the default). Seeds 0, 1, 2 reached >= 98% by 25600 frames when this was set.
 BUDGET = ["collector.total_frames=38400", "collector.frames_per_batch=1280", "collector.updates_per_batch=40",
           "env.num_envs=64", "train.eval.every_frames=0", "train.eval.num_episodes=100",
-          "train.logger.tensorboard=false", "train.logger.progress=false", "train.checkpoint.every_frames=0"]
+          "train.logger.backend=none", "train.logger.progress=false", "train.checkpoint.every_frames=0"]
 
 
 @pytest.mark.slow

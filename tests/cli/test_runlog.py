@@ -63,7 +63,7 @@ def test_runlog_sweep_table_rows_per_run_and_mean_over_seeds(tmp_path, capsys):
     empty.mkdir()
     assert runlog_cli.main([str(empty)]) == 2 and "no run folders" in capsys.readouterr().err
     assert runlog_cli.main([str(tmp_path), "--first", "0.5"]) == 2 and "--first: for one run dir" in capsys.readouterr().err
-    untracked = tmp_path / "no_tb_run"  # train.logger.tensorboard=false: a run dir, not a sweep
+    untracked = tmp_path / "no_tb_run"  # train.logger.backend=none: a run dir, not a sweep
     (untracked / "checkpoints").mkdir(parents=True)
     assert runlog_cli.main([str(untracked)]) == 2 and "run dir: no TensorBoard folder" in capsys.readouterr().err
     quiet = tmp_path / "quiet_run"

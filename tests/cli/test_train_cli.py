@@ -35,7 +35,7 @@ def test_cli_kill_midway_and_resume(tmp_path):
     frames = ck["frames"]
     assert frames >= 256
     # resume in-process up to frames + 256: counters and the replay memory carry on
-    conf = cfg("collector.total_frames=%d" % (frames + 256), f"resume={last}", "train.logger.tensorboard=false")
+    conf = cfg("collector.total_frames=%d" % (frames + 256), f"resume={last}", "train.logger.backend=none")
     from mmtorchrl.agents.trainer import Trainer
 
     tr = Trainer(conf, run_dir=run)
