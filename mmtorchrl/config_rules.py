@@ -36,14 +36,14 @@ KINDS = {
 
 TRAIN_RULES = {
     "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
-    "agent.channels_last": "bool", "agent.bf16": "bool", "agent.mirror": "bool", "replay.prioritized": "bool",
+    "agent.channels_last": "bool", "replay.prioritized": "bool",
     "train.curriculum.enabled": "bool", "train.logger.progress": "bool",
     "train.logger.backend": ("tensorboard", "csv", "wandb", "mlflow", "none"),
     "train.checkpoint.save_replay": "bool", "train.eval.target_actor": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0",
     "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
-    "agent.loss_function": ("l2", "smooth_l1", "l1"), "agent.shaping": ("none", "distance"),
+    "agent.loss_function": ("l2", "smooth_l1", "l1"),
     "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",
     "agent.noise.eps_init": ">=0", "agent.noise.eps_end": ">=0", "agent.noise.anneal_frames": "int>=0|null",
     "agent.td3.policy_noise": ">=0", "agent.td3.noise_clip": ">=0", "agent.td3.actor_delay": "int>=1",

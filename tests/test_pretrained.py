@@ -53,7 +53,7 @@ def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
     ck = load_checkpoint(PRETRAINED_DIR / f"{name}.pt")
     export = ck.get("export", {"actor": "online", "mirror": policy.net.mirror})
     actor = ck.get("best_actor", "online") if cfg.ship.actor == "best" else cfg.ship.actor  # best: what won best.pt
-    assert export == {"actor": actor, "mirror": bool(cfg.ship.mirror or cfg.agent.mirror)}, export
+    assert export == {"actor": actor, "mirror": bool(cfg.ship.mirror)}, export
     assert policy.net.mirror == export["mirror"]
     motor, R = m["motor"], float(m["R"])
     torch.manual_seed(0)

@@ -8,16 +8,11 @@ mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
 merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
-mirror: false          # mirror-symmetric actor (equivariant: w' -> -w' for the mirrored observation) and critic
-                       # (invariant), each the mean of its outputs on the observation and its mirror image
-bf16: false            # losses under bfloat16 autocast (cnn batch 256: ~2x the updates/s on this CPU, see benchmarks/train_throughput.py)
 gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)
 lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
 preact_l2: 0.001       # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
-shaping: none          # none | distance: potential-based shaping of the critic's targets (navigation), Phi = gamma ** (straight
-                       # full-speed steps to the goal); same optimal policies, the critic fits the residual (agents/shaping.py)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
-from torch import nn
 
 from mmtorchrl.agents.networks import Actor, NetConfig
 from mmtorchrl.errors import ConfigError
@@ -310,7 +309,7 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
     weights, `agent.tau`) instead of the online one; only a training checkpoint holds it.
     actor="best": the one whose evaluation made this checkpoint best.pt (online unless the run had
     `train.eval.target_actor` on and the target actor won; the checkpoint's `best_actor`).
-    mirror=True exports the network as mirror-symmetric (`agent.mirror`): the same weights, each action
+    mirror=True exports the network as mirror-symmetric (NetConfig.mirror): the same weights, each action
     the mean of the actor's on the observation and (mirrored back) on its mirror image.
     actor=None / mirror=None: as the run's config says (its `ship` node, set by a recipe), else online / no.
     The file's "export" field records what was written. An exported file holds one actor only (its
@@ -348,10 +347,6 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
     save_checkpoint(dest, payload)
     load_policy(dest)  # the exported file must load
     return dest
-
-
-def count_parameters(module: nn.Module) -> int:
-    return sum(p.numel() for p in module.parameters())
 
 
 def reused_run_dir(where, key: str = "hydra.run.dir") -> str:

@@ -41,7 +41,7 @@ def make_net_config(cfg, env) -> NetConfig:
         use_time=env.task.name == "timed_arrival", target_scale=1.0 / env.task.target_range,
         time_scale=1.0 / max(env.task.T_c, env.params.t_c),
         target_units=int(a.target_units), merge_units=int(a.merge_units), mlp_hidden=list(a.mlp_hidden),
-        channels_last=bool(a.channels_last), mirror=bool(a.get("mirror", False)),
+        channels_last=bool(a.channels_last),
     )
 
 

@@ -100,7 +100,7 @@ class NetConfig:
     merge_units: int = 64  # paper: merged features -> FC 64
     mlp_hidden: list = field(default_factory=lambda: [256, 256])  # mlp encoder hidden layers
     channels_last: bool = True  # conv encoder memory layout (about 2x faster on CPU)
-    mirror: bool = False  # mirror-symmetric actor and critic (see `mirror_observation`)
+    mirror: bool = False  # mirror-symmetric actor, as exported by `ship --mirror` (see `mirror_observation`)
 
     def __post_init__(self):
         if self.motor not in ACTION_DIMS:
@@ -134,12 +134,11 @@ def mirror_observation(target, sensor):
     return target * target.new_tensor([1.0, -1.0]), None if sensor is None else sensor.flip(-1)
 
 
-def _with_mirror(cfg: "NetConfig", target, sensor, time, action=None):
+def _with_mirror(target, sensor, time):
     """Inputs stacked with their mirror image on a new leading dim: one forward pass gives both."""
     mt, ms = mirror_observation(target, sensor)
     pair = lambda a, b: None if a is None else torch.stack([a, b])  # noqa: E731
-    mirrored_action = None if action is None else mirror_action(cfg.motor, action)
-    return pair(target, mt), pair(sensor, ms), pair(time, time), pair(action, mirrored_action)
+    return pair(target, mt), pair(sensor, ms), pair(time, time)
 
 
 class _Body(nn.Module):
@@ -193,7 +192,7 @@ class Actor(nn.Module):
         `mirror`, those of the observation and of its mirror image, stacked on a new leading dim."""
         sensor, time = _split_rest(self.cfg, rest)
         if self.cfg.mirror:
-            target, sensor, time, _ = _with_mirror(self.cfg, target, sensor, time)
+            target, sensor, time = _with_mirror(target, sensor, time)
         return self.body.features(target, sensor, time)
 
     def _squash(self, out):
@@ -225,8 +224,7 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """Q(s, a): the target input is concatenated with the action (paper 5.1.3); with `mirror`, the
-    mean of Q over (s, a) and its mirror image, so Q is invariant under the reflection."""
+    """Q(s, a): the target input is concatenated with the action (paper 5.1.3)."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
@@ -236,8 +234,6 @@ class Critic(nn.Module):
     def forward(self, target, *rest):
         *obs, action = rest
         sensor, time = _split_rest(self.cfg, obs)
-        if self.cfg.mirror:
-            return self.body.features(*_with_mirror(self.cfg, target, sensor, time, action)).mean(0)
         return self.body.features(target, sensor, time, action)
 
 

@@ -47,7 +47,6 @@ from mmtorchrl.agents.imitation import make_imitation
 from mmtorchrl.agents.loggers import Progress, RunLogger, run_figures
 from mmtorchrl.agents.resume import check_resume
 from mmtorchrl.agents.selection import make_selection, policy_map_figure
-from mmtorchrl.agents.shaping import make_shaping
 from mmtorchrl.agents.stopping import StopRequests
 from mmtorchrl.config_rules import TRAIN_RULES, check_config
 from mmtorchrl.envs.factory import make_env
@@ -124,7 +123,6 @@ class Trainer:
         self.imitation = make_imitation(cfg, self.env, self.actor, self.device)  # conf/imitation/, None when off
         self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
         self.her = make_relabeller(cfg, self.env)
-        self.shaping = make_shaping(cfg, self.env)  # agent.shaping: the critic's targets, not the env's reward
         c = t.curriculum
         self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e),
                                              float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor],
@@ -264,13 +262,10 @@ class Trainer:
         t0 = time.perf_counter()
         batch = self.replay.sample()
         t_sample = time.perf_counter() - t0
-        if self.shaping is not None:
-            batch = self.shaping(batch)
         self.loss.train()
         coef = float(self.cfg.agent.preact_l2)
         record = self.actor.module.recording_pre_activation() if coef else contextlib.nullcontext([])
-        with torch.autocast(torch.device(self.device).type, dtype=torch.bfloat16,
-                            enabled=bool(self.cfg.agent.get("bf16", False))), record as pre_activations:
+        with record as pre_activations:
             out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
         value_loss = out["loss_qvalue"] if td3 else out["loss_value"]

@@ -132,9 +132,6 @@ class MotorEnv(EnvBase):
         check_value("max_target_distance", value, ">0")
         self._max_target_distance = float(value)
 
-    def set_max_target_distance(self, value: float):
-        self.max_target_distance = value
-
     @property
     def min_target_distance(self) -> float:
         """Smallest start-target distance drawn at reset (default: the arrival threshold). Raising it

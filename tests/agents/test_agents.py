@@ -38,9 +38,10 @@ def test_actor_outputs_only_the_motors_dims_within_bounds(motor, dims, encoder):
 
 @pytest.mark.parametrize("motor", ["full_control", "rotor", "translator"])
 @pytest.mark.parametrize("encoder", ["cnn", "cnn_small", "mlp", "mlp_sensor"])
-def test_mirror_actor_is_equivariant_and_critic_invariant(motor, encoder):
-    """agent.mirror: the mirrored observation (lateral target negated, sensor columns reversed) gets the
-    mirrored action (w' negated) and the same Q; without it a random network is not symmetric."""
+def test_mirror_actor_is_equivariant(motor, encoder):
+    """NetConfig.mirror (a policy exported with `ship --mirror`): the mirrored observation (lateral target
+    negated, sensor columns reversed) gets the mirrored action (w' negated); without it a random network
+    is not symmetric."""
     from mmtorchrl.agents.networks import mirror_action, mirror_observation  # noqa: F401 (re-exported)
 
     target, sensor, time = _obs(16)
@@ -53,15 +54,13 @@ def test_mirror_actor_is_equivariant_and_critic_invariant(motor, encoder):
     for mirror in (True, False):
         torch.manual_seed(0)
         net = NetConfig(motor, encoder=encoder, use_time=True, mirror=mirror)
-        actor, critic = Actor(net).eval(), Critic(net).eval()
+        actor = Actor(net).eval()
         with torch.no_grad():
             a, m_a = actor(*obs), actor(*m_obs)
-            q, m_q = critic(*obs, a), critic(*m_obs, mirror_action(motor, a))
         equivariant = torch.allclose(mirror_action(motor, m_a), a, atol=1e-6)
-        invariant = torch.allclose(q, m_q, atol=1e-5)
-        assert a.shape == (16, net.action_dim) and q.shape == (16, 1)
+        assert a.shape == (16, net.action_dim)
         assert bool((a >= torch.tensor(lo)).all()) and bool((a <= 1).all())
-        assert equivariant == mirror and invariant == mirror, (mirror, equivariant, invariant)
+        assert equivariant == mirror, (mirror, equivariant)
 
 
 def test_batchnorm_does_not_couple_motors():

@@ -22,9 +22,9 @@ from mmtorchrl.envs import MotorEnv
     ["world=cross_channel", "agent.encoder=mlp_sensor"],
     ["world=square_channel", "agent.encoder=cnn_small"],
     ["task=timed_arrival", "agent=td3"],
-    ["world=square_channel", "agent.bf16=true", "env.sensor_size=12"],
+    ["world=square_channel", "env.sensor_size=12"],
 ], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor", "square_channel-cnn_small",
-        "timed_arrival-td3", "square_channel-cnn-bf16"])
+        "timed_arrival-td3", "square_channel-cnn"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
     s = train(cfg(*overrides), run_dir=tmp_path)
     assert s["frames"] == 256 and s["updates"] > 0 and s["episodes"] >= 0
