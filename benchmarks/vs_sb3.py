@@ -230,11 +230,9 @@ def make_eval_set(cfg):
 
 def make_curriculum(cfg, env):
     from mmtorchrl.agents.curriculum import DistanceCurriculum
-    from mmtorchrl.agents.trainer import CURRICULUM_T_D
 
     c = cfg.train.curriculum
-    T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[env.motor]
-    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), T_d, enabled=bool(c.enabled),
+    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), float(c.T_d), enabled=bool(c.enabled),
                               min_distance=2 * env.task.threshold)
 
 

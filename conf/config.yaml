@@ -30,7 +30,7 @@ train:
     enabled: true         # false: targets at up to S_m T_e from the start
     T_s: 0.1              # initial threshold (Table 1)
     T_e: 1.0              # final threshold (Table 1)
-    T_d: null             # decay in finished episodes; null = 1000 (translator 4000); the paper: 5000 (translator 20000)
+    T_d: ${motor.curriculum_T_d}  # decay in finished episodes (conf/motor/*.yaml: 1000, translator 4000)
   eval:                   # deterministic policy on a fixed, seeded set of start/target pairs
     every_frames: 50000   # evaluate every this many frames (0 = only at the end); always at the end
     num_episodes: 100     # size of the evaluation set (0 = no evaluation)

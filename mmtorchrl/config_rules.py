@@ -50,6 +50,7 @@ TRAIN_RULES = {
     "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",
     "collector.updates_per_batch": "int>=0", "collector.warmup_transitions": "int>=0",
     "collector.init_random_frames": "int>=0", "motor.R": ">0", "motor.max_steps": "int>=1|null",
+    "motor.curriculum_T_d": ">0",
     "imitation.frames": "int>=0", "imitation.noise": ">=0", "imitation.label": "bool", "imitation.bc_weight": ">=0",
     "imitation.bc_capacity": "int>=0", "imitation.pretrain_updates": "int>=0",
     # the demonstrator is built only once training runs: its settings are checked here, with the rest
@@ -59,7 +60,7 @@ TRAIN_RULES = {
     "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",
     "replay.max_carry": "int>=1", "replay.her_ratio": "[0,1)",
     "train.threads": "int>=1|null",
-    "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
+    "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
     "train.eval.max_distance": ">0|null", "train.eval.min_distance": ">0|null",
     "train.eval.criterion": ("success", "window"), "train.eval.window": ">0",

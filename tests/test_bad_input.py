@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import json
 import os
 import shutil
 import subprocess
@@ -289,7 +290,8 @@ def test_applied_override_is_what_compose_gives():
             composed = check_overrides(conf, name, [override])
             assert composed is not None, override
             applied = apply_override(BASES[name], override)
-            assert OmegaConf.to_container(applied) == OmegaConf.to_container(composed), override
+            same = [json.dumps(OmegaConf.to_container(c), sort_keys=True) for c in (applied, composed)]  # nan == nan
+            assert same[0] == same[1], override
 
 
 # ---- the command line itself: unknown keys and options, malformed grammar -------------------------

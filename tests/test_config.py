@@ -189,7 +189,7 @@ def test_every_evaluation_rule_names_a_key_of_the_evaluate_config(sizes):
     ("collector.updates_per_batch=1.5", "collector.updates_per_batch", "an integer >= 0"),
     ("replay.beta=1.5", "replay.beta", "[0, 1]"),
     ("train.threads=0", "train.threads", "or null"),
-    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0 or null"),
+    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0"),
     ("agent.mlp_hidden=[64,0]", "agent.mlp_hidden[1]", "an integer >= 1"),
     ("agent.mlp_hidden=[]", "agent.mlp_hidden", "a non-empty list"),
     ("agent.loss_function=huber", "agent.loss_function", "allowed: l2, smooth_l1, l1"),
@@ -331,3 +331,17 @@ def test_default_R_table_is_conf_motor():
     for motor, R in DEFAULT_R.items():
         with open(os.path.join(root, f"{motor}.yaml")) as f:
             assert yaml.safe_load(f)["R"] == R, motor
+
+
+def test_default_max_steps_table_is_conf_motor():
+    """envs.motor_env.DEFAULT_MAX_STEPS (MotorEnv without max_steps, the gym ids) is conf/motor/*.yaml's max_steps."""
+    import yaml
+
+    from mmtorchrl.envs.motor_env import DEFAULT_MAX_STEPS
+    from mmtorchrl.physics.motors import MOTOR_TYPES
+
+    root = os.path.join(os.path.dirname(__file__), "..", "conf", "motor")
+    assert set(DEFAULT_MAX_STEPS) == set(MOTOR_TYPES)
+    for motor, steps in DEFAULT_MAX_STEPS.items():
+        with open(os.path.join(root, f"{motor}.yaml")) as f:
+            assert yaml.safe_load(f)["max_steps"] == steps, motor

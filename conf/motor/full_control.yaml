@@ -2,3 +2,4 @@
 name: full_control
 R: 1.0            # turning radius in a, w_max = v_max / R (full-control default R = 1)
 max_steps: 100   # SPEC maxStep for this motor type
+curriculum_T_d: 1000  # train.curriculum.T_d, in finished episodes: the paper's 5000 scaled down 5x for CPU budgets

@@ -55,10 +55,6 @@ from mmtorchrl.physics.obstacles import set_num_threads
 
 __all__ = ["NonFiniteError", "Trainer", "mean_logs", "train"]
 
-# default curriculum decay in episodes: the paper's 5000 / 20000 (translator) scaled down 5x for CPU budgets
-CURRICULUM_T_D = {"full_control": 1000.0, "rotor": 1000.0, "translator": 4000.0}
-
-
 def seed_everything(seed: int):
     random.seed(seed)
     np.random.seed(seed % 2**32)
@@ -124,8 +120,7 @@ class Trainer:
         self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
         self.her = make_relabeller(cfg, self.env)
         c = t.curriculum
-        self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e),
-                                             float(c.T_d) if c.T_d else CURRICULUM_T_D[self.env.motor],
+        self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e), float(c.T_d),
                                              enabled=bool(c.enabled), min_distance=2 * self.env.task.threshold)
         self.frames, self.updates, self.history = 0, 0, []  # history: per-iteration scalars (also what tests read)
         self.resumed_from, self.interrupted, self.stop_signal = None, False, None  # request_stop sets the last two

@@ -7,7 +7,7 @@ import signal
 
 import pytest
 import torch
-from helpers import cfg
+from helpers import ROOT, cfg
 
 import mmtorchrl
 from mmtorchrl.agents.checkpoint import load_checkpoint
@@ -442,3 +442,19 @@ def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
     fresh = tr.actor.module.pre_activation(*[batch.get(k) for k in tr.net.in_keys])
     assert torch.allclose(pres[0], fresh, atol=1e-6)
     assert not hasattr(tr.actor.module, "_recorded")  # nothing kept after the block
+
+
+def test_curriculum_decay_defaults_to_the_motors_conf_and_recipes_override_it(tmp_path):
+    """train.curriculum.T_d is ${motor.curriculum_T_d} (conf/motor/*.yaml: 1000 episodes, the translator
+    4000), the value the trainer's curriculum decays with; the channel recipes set their own 3000."""
+    from hydra import compose, initialize_config_dir
+
+    from mmtorchrl.agents.trainer import Trainer
+
+    for motor, T_d in (("full_control", 1000.0), ("rotor", 1000.0), ("translator", 4000.0)):
+        c = cfg(f"motor={motor}", "train.eval.num_episodes=0")
+        assert c.train.curriculum.T_d == T_d
+        assert Trainer(c, run_dir=tmp_path / motor).curriculum.T_d == T_d
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        assert compose("config", overrides=["experiment=square_rotor_R1"]).train.curriculum.T_d == 3000
+        assert compose("config", overrides=["experiment=free_translator"]).train.curriculum.T_d == 4000
