@@ -7,6 +7,7 @@ from helpers import ROOT, cfg
 from mmtorchrl.agents.checkpoint import load_checkpoint
 
 
+@pytest.mark.slow
 def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
     from mmtorchrl.controllers.baselines import make_baseline
@@ -37,6 +38,7 @@ def test_demonstrations_fill_replay_with_the_planners_actions(tmp_path):
     torch.testing.assert_close(bc, (a - d["demo_action"]).pow(2).sum(-1).mean())
 
 
+@pytest.mark.slow
 def test_demo_label_labels_the_policys_own_frames(tmp_path):
     """imitation.label=true (DAgger-style): after the demonstrations the policy acts, and every one of
     its stored (unrelabelled) transitions carries the demonstrator's clean action for that state, so
@@ -60,6 +62,7 @@ def test_demo_label_labels_the_policys_own_frames(tmp_path):
     assert any("bc_loss" in h for h in tr2.history)
 
 
+@pytest.mark.slow
 def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
     """imitation.pretrain_updates: after the last demonstration batch the actor takes that many pure BC
     steps on BC's buffer (its error to the demonstrator's actions falls well below the untrained actor's),
@@ -97,6 +100,7 @@ def test_bc_pretrain_clones_the_demonstrator_then_evaluates(tmp_path):
                      "imitation.pretrain_updates=10"), run_dir=tmp_path / "bad2")
 
 
+@pytest.mark.slow
 def test_total_frames_equal_to_demo_frames_ends_right_after_the_pretraining(tmp_path):
     """square_full_control's `collector.total_frames: ${imitation.frames}`: with imitation.frames not a whole
     number of batches the run still takes every demonstration batch (rounded up), pretrains, evaluates and
@@ -118,6 +122,7 @@ def test_total_frames_equal_to_demo_frames_ends_right_after_the_pretraining(tmp_
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
 
 
+@pytest.mark.slow
 def test_bc_buffer_holds_the_labelled_real_transitions(tmp_path):
     """imitation.bc_capacity > 0: behaviour cloning samples its own uniform batch from a buffer of exactly the
     labelled real transitions (demonstrations, then with imitation.label the policy's own states; no hindsight
@@ -177,6 +182,7 @@ def test_behaviour_cloning_needs_demonstrations(tmp_path):
         Trainer(cfg("imitation.bc_weight=1.0"), run_dir=tmp_path)
 
 
+@pytest.mark.slow
 def test_demonstrations_from_the_dp_controller(tmp_path, monkeypatch):
     """imitation.demonstrator=dp: the stored demo_action is the DP controller's clean action; an
     unknown kind, or dp in a map, is a one-line error."""
@@ -202,6 +208,7 @@ def test_demonstrations_from_the_dp_controller(tmp_path, monkeypatch):
                 run_dir=tmp_path / "b").run()
 
 
+@pytest.mark.slow
 def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monkeypatch):
     """imitation.dp: the free-space dp demonstrator's table (DPSettings fields; null = the task's
     default), e.g. objective stay with the transport controller off the grid; the stored demo_action
@@ -249,6 +256,7 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
         assert str(e.value).startswith(msg) and "\n" not in str(e.value), str(e.value)
 
 
+@pytest.mark.slow
 def test_demonstrations_from_the_channel_dp(tmp_path, monkeypatch):
     """imitation.demonstrator=dp in the square channel: the demonstrator is ChannelHybridPolicy (the
     channel transport DP far ahead, the planner near); the stored demo_action is its clean action. In

@@ -22,7 +22,7 @@ from mmtorchrl.envs import MotorEnv
     ["world=cross_channel", "agent.encoder=mlp_sensor"],
     ["world=square_channel", "agent.encoder=cnn_small"],
     ["task=timed_arrival", "agent=td3"],
-    ["world=square_channel", "env.sensor_size=12"],
+    pytest.param(["world=square_channel", "env.sensor_size=12"], marks=pytest.mark.slow),  # the paper's conv net
 ], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor", "square_channel-cnn_small",
         "timed_arrival-td3", "square_channel-cnn"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
@@ -65,6 +65,7 @@ def test_same_seed_same_first_losses(tmp_path):
     assert first != [(h["critic_loss"], h["actor_loss"]) for h in c if "critic_loss" in h]
 
 
+@pytest.mark.slow
 def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path):
     """train.eval.target_actor evaluates the loss's target actor beside the online one (eval_target/),
     best.pt records which won (ship.actor=best exports that one), and the training itself is untouched:
@@ -106,6 +107,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     assert all(torch.equal(ex["actor"][k], want[k]) for k in want)
 
 
+@pytest.mark.slow
 def test_eval_window_rate_and_window_criterion(tmp_path):
     """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
     within [T_c, T_c + train.eval.window] (checked against runs whose arrival times are known), train.eval.min_distance =
@@ -154,6 +156,7 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
         Trainer(cfg("train.eval.min_distance=0.5"), run_dir=tmp_path / "c")
 
 
+@pytest.mark.slow
 def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
     # numba's OpenMP layer shares torch's libgomp: launching it used to reset torch to one thread
     # per core, so two 1-thread trainings on two cores each spun a second thread (~10x slower)

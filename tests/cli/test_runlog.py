@@ -6,6 +6,7 @@ from helpers import cfg
 from mmtorchrl.agents.trainer import train
 
 
+@pytest.mark.slow
 def test_runlog_reads_evaluations_against_frames_and_wall_clock(tmp_path, capsys):
     from mmtorchrl.agents import runlog
     from mmtorchrl.cli import runlog as runlog_cli

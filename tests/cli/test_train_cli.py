@@ -5,6 +5,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import torch
 from helpers import ROOT, TINY, cfg
 
@@ -18,6 +19,7 @@ def _cli(args, **kw):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kw)
 
 
+@pytest.mark.slow
 def test_cli_kill_midway_and_resume(tmp_path):
     run = tmp_path / "run"
     args = TINY + ["collector.total_frames=100000", "train.eval.every_frames=0", f"hydra.run.dir={run}"]
@@ -58,6 +60,7 @@ def test_cli_kill_midway_and_resume(tmp_path):
     assert load_checkpoint(last)["frames"] == frames + 256
 
 
+@pytest.mark.slow
 def test_cli_sigterm_saves_exits_143_and_names_the_resume_command(tmp_path):
     """SIGTERM (a cluster's pre-emption notice): last.pt saved, exit status 128 + 15 (a scheduler sees
     a stopped run, not a finished one), and the hint is `resume=<run dir>`: the checkpoint holds the
@@ -80,6 +83,7 @@ def test_cli_sigterm_saves_exits_143_and_names_the_resume_command(tmp_path):
     assert load_checkpoint(last)["meta"]["motor"] == "rotor"
 
 
+@pytest.mark.slow
 def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
     """world=map world.name=<path>: the default run dir is outputs/..._map_<stem>_... (it held the whole
     path: a chain of nested folders), and world_tag leaves the named worlds alone."""
@@ -100,6 +104,7 @@ def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
     assert runs == ["full_control_R1.0_lamNone_map_maze_navigation_seed0"], runs
 
 
+@pytest.mark.slow
 def test_cli_run_and_multirun(tmp_path):
     p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={tmp_path / 'single'}"])
     out = p.communicate(timeout=240)[0]
