@@ -205,7 +205,7 @@ def compose_config(args):
     if args.eval_episodes:
         cfg.train.eval.num_episodes = int(args.eval_episodes)
     cfg.train.threads = int(args.threads)
-    cfg.train.logger.tensorboard = False
+    cfg.train.logger.backend = "none"
     cfg.train.logger.progress = False
     cfg.train.checkpoint.every_frames = 0
     cfg.train.checkpoint.save_replay = False
@@ -230,11 +230,9 @@ def make_eval_set(cfg):
 
 def make_curriculum(cfg, env):
     from mmtorchrl.agents.curriculum import DistanceCurriculum
-    from mmtorchrl.agents.trainer import CURRICULUM_T_D
 
     c = cfg.train.curriculum
-    T_d = float(c.T_d) if c.T_d else CURRICULUM_T_D[env.motor]
-    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), T_d, enabled=bool(c.enabled),
+    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), float(c.T_d), enabled=bool(c.enabled),
                               min_distance=2 * env.task.threshold)
 
 

@@ -36,19 +36,21 @@ KINDS = {
 
 TRAIN_RULES = {
     "env.seed": "int>=0",  # numpy's seeding refuses negative seeds (a traceback from deep inside it)
-    "agent.channels_last": "bool", "agent.bf16": "bool", "agent.mirror": "bool", "replay.prioritized": "bool",
-    "train.curriculum.enabled": "bool", "train.logger.tensorboard": "bool", "train.logger.progress": "bool",
+    "agent.channels_last": "bool", "replay.prioritized": "bool",
+    "train.curriculum.enabled": "bool", "train.logger.progress": "bool",
+    "train.logger.backend": ("tensorboard", "csv", "wandb", "mlflow", "none"),
     "train.checkpoint.save_replay": "bool", "train.eval.target_actor": "bool",
     "agent.batch_size": "int>=1", "agent.lr_actor": ">0", "agent.lr_critic": ">0",
     "agent.gamma": "(0,1]", "agent.tau": "(0,1]", "agent.preact_l2": ">=0",
     "agent.target_units": "int>=1", "agent.merge_units": "int>=1", "agent.mlp_hidden": "list of int>=1",
-    "agent.loss_function": ("l2", "smooth_l1", "l1"), "agent.shaping": ("none", "distance"),
+    "agent.loss_function": ("l2", "smooth_l1", "l1"),
     "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",
     "agent.noise.eps_init": ">=0", "agent.noise.eps_end": ">=0", "agent.noise.anneal_frames": "int>=0|null",
     "agent.td3.policy_noise": ">=0", "agent.td3.noise_clip": ">=0", "agent.td3.actor_delay": "int>=1",
     "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",
     "collector.updates_per_batch": "int>=0", "collector.warmup_transitions": "int>=0",
     "collector.init_random_frames": "int>=0", "motor.R": ">0", "motor.max_steps": "int>=1|null",
+    "motor.curriculum_T_d": ">0",
     "imitation.frames": "int>=0", "imitation.noise": ">=0", "imitation.label": "bool", "imitation.bc_weight": ">=0",
     "imitation.bc_capacity": "int>=0", "imitation.pretrain_updates": "int>=0",
     # the demonstrator is built only once training runs: its settings are checked here, with the rest
@@ -58,7 +60,7 @@ TRAIN_RULES = {
     "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",
     "replay.max_carry": "int>=1", "replay.her_ratio": "[0,1)",
     "train.threads": "int>=1|null",
-    "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0|null",
+    "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
     "train.eval.max_distance": ">0|null", "train.eval.min_distance": ">0|null",
     "train.eval.criterion": ("success", "window"), "train.eval.window": ">0",

@@ -150,3 +150,17 @@ def test_default_R_table_is_conf_motor():
     for motor, R in DEFAULT_R.items():
         with open(os.path.join(root, f"{motor}.yaml")) as f:
             assert yaml.safe_load(f)["R"] == R, motor
+
+
+def test_default_max_steps_table_is_conf_motor():
+    """envs.motor_env.DEFAULT_MAX_STEPS (MotorEnv without max_steps, the gym ids) is conf/motor/*.yaml's max_steps."""
+    import yaml
+
+    from mmtorchrl.envs.motor_env import DEFAULT_MAX_STEPS
+    from mmtorchrl.physics.motors import MOTOR_TYPES
+
+    root = os.path.join(os.path.dirname(__file__), "..", "conf", "motor")
+    assert set(DEFAULT_MAX_STEPS) == set(MOTOR_TYPES)
+    for motor, steps in DEFAULT_MAX_STEPS.items():
+        with open(os.path.join(root, f"{motor}.yaml")) as f:
+            assert yaml.safe_load(f)["max_steps"] == steps, motor

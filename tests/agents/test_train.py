@@ -7,7 +7,7 @@ import signal
 
 import pytest
 import torch
-from helpers import cfg
+from helpers import ROOT, cfg
 
 import mmtorchrl
 from mmtorchrl.agents.checkpoint import load_checkpoint
@@ -22,9 +22,9 @@ from mmtorchrl.envs import MotorEnv
     ["world=cross_channel", "agent.encoder=mlp_sensor"],
     ["world=square_channel", "agent.encoder=cnn_small"],
     ["task=timed_arrival", "agent=td3"],
-    ["world=square_channel", "agent.bf16=true", "env.sensor_size=12"],
+    pytest.param(["world=square_channel", "env.sensor_size=12"], marks=pytest.mark.slow),  # the paper's conv net
 ], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor", "square_channel-cnn_small",
-        "timed_arrival-td3", "square_channel-cnn-bf16"])
+        "timed_arrival-td3", "square_channel-cnn"])
 def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
     s = train(cfg(*overrides), run_dir=tmp_path)
     assert s["frames"] == 256 and s["updates"] > 0 and s["episodes"] >= 0
@@ -57,14 +57,15 @@ def test_tiny_runs_log_checkpoint_and_load(tmp_path, overrides):
 
 
 def test_same_seed_same_first_losses(tmp_path):
-    a = train(cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "a")["history"]
-    b = train(cfg("train.logger.tensorboard=false"), run_dir=tmp_path / "b")["history"]
-    c = train(cfg("train.logger.tensorboard=false", "env.seed=1"), run_dir=tmp_path / "c")["history"]
+    a = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "a")["history"]
+    b = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "b")["history"]
+    c = train(cfg("train.logger.backend=none", "env.seed=1"), run_dir=tmp_path / "c")["history"]
     first = [(h["critic_loss"], h["actor_loss"]) for h in a if "critic_loss" in h]
     assert first and first == [(h["critic_loss"], h["actor_loss"]) for h in b if "critic_loss" in h]
     assert first != [(h["critic_loss"], h["actor_loss"]) for h in c if "critic_loss" in h]
 
 
+@pytest.mark.slow
 def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path):
     """train.eval.target_actor evaluates the loss's target actor beside the online one (eval_target/),
     best.pt records which won (ship.actor=best exports that one), and the training itself is untouched:
@@ -73,7 +74,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
     over = ("train.eval.every_frames=64", "collector.total_frames=448")
-    a = train(cfg(*over, "train.logger.tensorboard=false"), run_dir=tmp_path / "a")
+    a = train(cfg(*over, "train.logger.backend=none"), run_dir=tmp_path / "a")
     b = train(cfg(*over, "train.eval.target_actor=true"), run_dir=tmp_path / "b")
     evals = [h for h in b["history"] if "eval/success_rate" in h]
     assert len(evals) == 7 and all("eval_target/success_rate" in h and "eval_target/return" in h for h in evals)
@@ -106,6 +107,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     assert all(torch.equal(ex["actor"][k], want[k]) for k in want)
 
 
+@pytest.mark.slow
 def test_eval_window_rate_and_window_criterion(tmp_path):
     """Timed arrival: the training evaluation reports window_rate = the fraction of its episodes arriving
     within [T_c, T_c + train.eval.window] (checked against runs whose arrival times are known), train.eval.min_distance =
@@ -154,6 +156,7 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
         Trainer(cfg("train.eval.min_distance=0.5"), run_dir=tmp_path / "c")
 
 
+@pytest.mark.slow
 def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
     # numba's OpenMP layer shares torch's libgomp: launching it used to reset torch to one thread
     # per core, so two 1-thread trainings on two cores each spun a second thread (~10x slower)
@@ -181,13 +184,13 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
     from mmtorchrl.agents.trainer import Trainer
 
     first, other = tmp_path / "first", tmp_path / "other"
-    train(cfg("train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=first)
+    train(cfg("train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=first)
     before = load_checkpoint(first / "checkpoints" / "last.pt")["frames"]
     with pytest.raises(ConfigError, match="already holds a run's checkpoints; resume="):
-        Trainer(cfg("train.logger.tensorboard=false"), run_dir=first)  # a fresh run into it: refused
+        Trainer(cfg("train.logger.backend=none"), run_dir=first)  # a fresh run into it: refused
     assert load_checkpoint(first / "checkpoints" / "last.pt")["frames"] == before
     # resume= from a new (Hydra) run dir: the run continues where it was
-    tr = Trainer(cfg("collector.total_frames=512", f"resume={first}", "train.logger.tensorboard=false",
+    tr = Trainer(cfg("collector.total_frames=512", f"resume={first}", "train.logger.backend=none",
                       "train.eval.num_episodes=0"), run_dir=other)
     assert tr.run_dir == first.resolve()
     assert tr.run()["run_dir"] == str(first.resolve())
@@ -205,7 +208,7 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
     from mmtorchrl.agents.trainer import Trainer
 
     run = tmp_path / "run"
-    train(cfg("motor=rotor", "motor.R=3", "train.logger.tensorboard=false", "train.eval.num_episodes=0"), run_dir=run)
+    train(cfg("motor=rotor", "motor.R=3", "train.logger.backend=none", "train.eval.num_episodes=0"), run_dir=run)
     ck = run / "checkpoints" / "last.pt"
     cases = [(["motor=rotor", "motor.R=3", "agent.mlp_hidden=[16]"],
               "agent.mlp_hidden=[32, 32], config has agent.mlp_hidden=[16]"),
@@ -217,7 +220,7 @@ def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue
              (["motor=rotor", "motor.R=3", "env.sensor_size=12"], "env.sensor_size=30, config has env.sensor_size=12")]
     for overrides, msg in cases:
         with pytest.raises(ConfigError) as info:
-            Trainer(cfg(*overrides, f"resume={ck}", "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+            Trainer(cfg(*overrides, f"resume={ck}", "train.logger.backend=none"), run_dir=tmp_path / "new")
         assert msg in str(info.value) and "\n" not in str(info.value), str(info.value)
     assert load_checkpoint(ck)["frames"] == 256  # nothing written over
 
@@ -227,7 +230,7 @@ def test_a_stop_asked_for_during_the_last_batch_leaves_a_finished_run(tmp_path):
     reports no stop signal (train.py exits 0, a scheduler does not requeue it)."""
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(cfg("train.eval.num_episodes=0", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("train.eval.num_episodes=0", "train.logger.backend=none"), run_dir=tmp_path)
     update = tr.update
 
     def update_then_stop():
@@ -244,7 +247,7 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
 
     tr = Trainer(cfg("collector.total_frames=6400", "train.checkpoint.every_frames=0", "train.eval.num_episodes=0",
-                      "train.logger.tensorboard=false"), run_dir=tmp_path)
+                      "train.logger.backend=none"), run_dir=tmp_path)
     update = tr.update
 
     def update_then_ctrl_c():  # a real SIGINT to this process, as Ctrl-C sends it, mid-batch
@@ -260,7 +263,7 @@ def test_ctrl_c_stops_after_the_batch_and_saves_last_pt(tmp_path):
     ck = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert ck["frames"] == s["frames"] and ck["updates"] == s["updates"] and "replay" in ck
     tr2 = Trainer(cfg("collector.total_frames=6400", f"resume={tmp_path}", "train.eval.num_episodes=0",
-                       "train.logger.tensorboard=false"), run_dir=tmp_path / "new")
+                       "train.logger.backend=none"), run_dir=tmp_path / "new")
     assert tr2.frames == s["frames"] and len(tr2.replay) == s["replay_size"]
 
 
@@ -324,7 +327,7 @@ def test_ou_exploration_is_per_env_reset_at_is_init_annealed_and_clipped(tmp_pat
         a = clipped(TensorDict(obs=torch.zeros(n, 1), is_init=torch.ones(n, 1, dtype=torch.bool), batch_size=[n]))["action"]
     assert spec.is_in(a) and (a <= 1.0).all()
 
-    tr = Trainer(cfg("agent.noise.anneal_frames=512", "train.logger.tensorboard=false"), run_dir=tmp_path)
+    tr = Trainer(cfg("agent.noise.anneal_frames=512", "train.logger.backend=none"), run_dir=tmp_path)
     tr.run()  # 256 frames collected: the scale is halfway from 1.0 to 0.1
     assert float(tr.ou.eps) == pytest.approx(1.0 - 0.9 * 256 / 512, abs=1e-5)
 
@@ -442,3 +445,19 @@ def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
     fresh = tr.actor.module.pre_activation(*[batch.get(k) for k in tr.net.in_keys])
     assert torch.allclose(pres[0], fresh, atol=1e-6)
     assert not hasattr(tr.actor.module, "_recorded")  # nothing kept after the block
+
+
+def test_curriculum_decay_defaults_to_the_motors_conf_and_recipes_override_it(tmp_path):
+    """train.curriculum.T_d is ${motor.curriculum_T_d} (conf/motor/*.yaml: 1000 episodes, the translator
+    4000), the value the trainer's curriculum decays with; the channel recipes set their own 3000."""
+    from hydra import compose, initialize_config_dir
+
+    from mmtorchrl.agents.trainer import Trainer
+
+    for motor, T_d in (("full_control", 1000.0), ("rotor", 1000.0), ("translator", 4000.0)):
+        c = cfg(f"motor={motor}", "train.eval.num_episodes=0")
+        assert c.train.curriculum.T_d == T_d
+        assert Trainer(c, run_dir=tmp_path / motor).curriculum.T_d == T_d
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        assert compose("config", overrides=["experiment=square_rotor_R1"]).train.curriculum.T_d == 3000
+        assert compose("config", overrides=["experiment=free_translator"]).train.curriculum.T_d == 4000

@@ -22,7 +22,7 @@ def _cfg(*overrides):
     ("collector.updates_per_batch=1.5", "collector.updates_per_batch", "an integer >= 0"),
     ("replay.beta=1.5", "replay.beta", "[0, 1]"),
     ("train.threads=0", "train.threads", "or null"),
-    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0 or null"),
+    ("train.curriculum.T_d=-1", "train.curriculum.T_d", "a number > 0"),
     ("agent.mlp_hidden=[64,0]", "agent.mlp_hidden[1]", "an integer >= 1"),
     ("agent.mlp_hidden=[]", "agent.mlp_hidden", "a non-empty list"),
     ("agent.loss_function=huber", "agent.loss_function", "allowed: l2, smooth_l1, l1"),

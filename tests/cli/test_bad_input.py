@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import json
 import os
 import shutil
 import subprocess
@@ -77,6 +78,7 @@ TRAIN_KINDS, EVALUATE_KINDS = _kinds()
 # Leaves given no generated bad values, and why.
 EXCLUDED = {
     "resume": "a checkpoint path: checkpoint (.pt) loading has its own tests (tests/agents/test_checkpoint_safety.py)",
+    "train.logger.project": "a name (wandb's project, mlflow's experiment): any value is one",
 }
 
 UNICODE = ["'π'", "'ü'", "'🚀'"]  # quoted: unquoted, they are malformed overrides (MALFORMED below)
@@ -289,7 +291,8 @@ def test_applied_override_is_what_compose_gives():
             composed = check_overrides(conf, name, [override])
             assert composed is not None, override
             applied = apply_override(BASES[name], override)
-            assert OmegaConf.to_container(applied) == OmegaConf.to_container(composed), override
+            same = [json.dumps(OmegaConf.to_container(c), sort_keys=True) for c in (applied, composed)]  # nan == nan
+            assert same[0] == same[1], override
 
 
 # ---- the command line itself: unknown keys and options, malformed grammar -------------------------
