@@ -69,7 +69,7 @@ def save(fig, path: str, writer=None, tag: str | None = None):
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     if writer is not None:
-        writer.add_figure(tag or os.path.splitext(os.path.basename(path))[0], fig, close=False)
+        writer.add_figure(f"evaluate/{tag or os.path.splitext(os.path.basename(path))[0]}", fig, close=False)
     plt.close(fig)
     return path
 

@@ -35,7 +35,7 @@ def _headline_scalars(writer, name, figs):
                 if isinstance(item, dict) and item.get("mean") is not None:
                     # Fig. 4c: one item per lambda, logged at step 1000 lambda (an integer) so the x axis is lambda
                     step = int(round(1000 * item["lam"])) if "lam" in item else k
-                    writer.add_scalar(f"eval/{name}/{fig}/{label}", item["mean"], step)
+                    writer.add_scalar(f"evaluate/{name}/{fig}/{label}", item["mean"], step)
 
 
 def _given(node) -> dict:

@@ -307,7 +307,7 @@ def test_fig4c_tensorboard_scalars_are_logged_at_1000_lambda(all_run):
     out, _ = all_run
     acc = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0})
     acc.Reload()
-    tags = [t for t in acc.Tags()["scalars"] if t.startswith("eval/localization/fig4c_sigma_vs_lambda/")]
+    tags = [t for t in acc.Tags()["scalars"] if t.startswith("evaluate/localization/fig4c_sigma_vs_lambda/")]
     assert tags
     for t in tags:
         assert sorted(e.step for e in acc.Scalars(t)) == [0, 434]  # evaluate=tiny's lambdas 0 and 0.434
