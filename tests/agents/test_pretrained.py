@@ -42,7 +42,10 @@ def test_the_shipped_line_up_is_listed():
     assert set(NAMES) == line_up and len(NAMES) == 16  # the whole line-up, nothing missing
 
 
-@pytest.mark.parametrize("name", NAMES)
+SLOW = ("square_translator", "cross_translator")  # slowest down the channel: up to all 600 steps, > 5 s each
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in NAMES])
 def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
     policy = mmtorchrl.load_policy(name)
     cfg = _experiment(name)

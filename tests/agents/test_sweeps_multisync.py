@@ -3,6 +3,7 @@
 from functools import partial
 from pathlib import Path
 
+import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
@@ -23,6 +24,7 @@ def worker_env(cfg, num_envs, seed):
     return make_train_env(make_env(cfg, num_envs=num_envs, seed=seed))
 
 
+@pytest.mark.slow
 def test_multisync_collector_batches_feed_the_relabeller():
     from torchrl.collectors import MultiSyncCollector
 

@@ -260,6 +260,7 @@ def test_the_cases_cover_every_leaf_with_every_class():
         assert any(len(v) >= LONG for v in values)
 
 
+@pytest.mark.slow
 def test_every_bad_training_value_is_refused_before_any_work(capsys, tmp_path):
     from mmtorchrl.agents.trainer import Trainer
 
@@ -268,6 +269,7 @@ def test_every_bad_training_value_is_refused_before_any_work(capsys, tmp_path):
     assert not failures, f"{len(failures)} of {len(TRAIN_CASES)}:\n" + "\n".join(failures[:30])
 
 
+@pytest.mark.slow
 def test_every_bad_evaluation_value_is_refused_before_any_work(capsys, tmp_path, monkeypatch):
     from mmtorchrl.eval import runner as report
 

@@ -43,6 +43,7 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
     assert Actor.recording_pre_activation is record
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script, args, line", [
     ("gpu_scale.py", ["--sizes", "0"], "gpu_scale.py: error: argument --sizes: must be an integer >= 1, got '0'"),
     ("gpu_scale.py", ["--device", "foo"], "error: --device: unknown device 'foo'; allowed: cpu, cuda, cuda:N"),

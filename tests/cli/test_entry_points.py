@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONF = str(ROOT / "conf")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script,override,line", [
     ("train.py", "agent.batch_size=0", "error: agent.batch_size: must be an integer >= 1, got 0"),
     ("evaluate.py", "policies=[no_such_policy]", "error: policies[0]: load_policy: 'no_such_policy' is neither"),
@@ -81,6 +82,7 @@ def test_run_dir_check_reads_overrides_as_hydra_does(tmp_path):
         check_run_dir(argv)
 
 
+@pytest.mark.slow
 def test_cli_runs_one_experiment(tmp_path):
     out = tmp_path / "cli"
     cmd = [sys.executable, str(ROOT / "evaluate.py"), "experiment=policy_maps", "evaluate=tiny",

@@ -15,6 +15,7 @@ def _module():
     return mod
 
 
+@pytest.mark.slow
 def test_gpu_scale_runs_on_cpu(capsys):
     res = _module().main(["--device", "cpu", "--sizes", "64", "--seconds", "0.05", "--updates-batch", "16",
                           "--train-envs", "8", "--sections", "sim", "train"])

@@ -21,6 +21,7 @@ def _module():
     return mod
 
 
+@pytest.mark.slow
 def test_vs_sb3_smoke(tmp_path, capsys):
     vs = _module()
     res = vs.main(["--max-frames", "1280", "--eval-every", "640", "--eval-episodes", "6", "--threads", "1",

@@ -41,6 +41,7 @@ def test_slurm_launcher_fields():
     assert la.gpus_per_node == 0 and la.array_parallelism == 64 and la.setup is None
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (ROOT / "train.py").exists(), reason="train.py not in this checkout")
 def test_joblib_multirun_motor_R_lambda(tmp_path):
     sweep = tmp_path / "sweep"

@@ -29,6 +29,7 @@ def test_table_prints_every_summary_as_a_markdown_row(tmp_path, capsys):
     assert "is not a results.json of evaluate.py" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_demo_writes_png(tmp_path, monkeypatch):
     from mmtorchrl.cli import draw as demo
 
@@ -43,6 +44,7 @@ def test_demo_writes_png(tmp_path, monkeypatch):
     assert (tmp_path / "outputs/demo/rotor_map_room.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, line", [(["hovercraft"], "error: motor: unknown motor 'hovercraft'; allowed:"),
                                         (["rotor", "moon"], "error: world: unknown world 'moon'; allowed:")])
 def test_demo_bad_input_is_one_line(args, line):
@@ -51,6 +53,7 @@ def test_demo_bad_input_is_one_line(args, line):
     assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
 
 
+@pytest.mark.slow
 def test_dp_bad_input_is_one_line():
     for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
                        (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),

@@ -25,6 +25,7 @@ def straight(tmp_path_factory):
     return env, ChannelTransportDP(env, ChannelDPSettings(spacing=1.0, headings=24, samples=16, v_levels=3))
 
 
+@pytest.mark.slow
 def test_straight_channel_ceiling_is_the_free_space_one(straight):
     """Walls parallel to the axis take away only the motion across it, which does not count: the best
     translator speed along a straight channel is the free-space transport ceiling (0.303 v_max,
@@ -46,6 +47,7 @@ def test_straight_channel_ceiling_is_the_free_space_one(straight):
     assert (r["td"]["pose"][:, 0] >= 2.5).all() and (r["td"]["pose"][:, 0] <= 8.5).all()  # stayed in the lane
 
 
+@pytest.mark.slow
 def test_nodes_where_a_motor_does_not_fit_are_moved_where_it_does(straight):
     env, dp = straight
     assert dp.nodes.shape == (dp.nx * dp.ny * dp.K, 3) and (dp.nx, dp.ny, dp.K) == (12, 8, 24)

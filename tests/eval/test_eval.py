@@ -47,6 +47,7 @@ def all_run(tmp_path_factory):
     return out, written
 
 
+@pytest.mark.slow
 def test_every_protocol_writes_json_csv_png(all_run):
     out, written = all_run
     assert set(written) == set(EXPERIMENTS)
@@ -66,6 +67,7 @@ def test_every_protocol_writes_json_csv_png(all_run):
     assert list((out / "tensorboard").glob("events.out.tfevents.*"))
 
 
+@pytest.mark.slow
 def test_protocol_figures_have_the_paper_quantities(all_run):
     out, _ = all_run
     figs = {n: json.loads((out / n / "results.json").read_text())["figures"] for n in EXPERIMENTS}
@@ -85,6 +87,7 @@ def test_protocol_figures_have_the_paper_quantities(all_run):
         "fig2_policy_map_v"]
 
 
+@pytest.mark.slow
 def test_baseline_json_reproducible_under_seed(tmp_path):
     def run(seed, sub):
         cfg = _cfg("experiment=[free_space,timed_arrival]", "policies=[baseline@rotor_R3]", f"seed={seed}",
@@ -162,6 +165,7 @@ def test_bad_inputs_are_one_line_config_errors(tmp_path):
         resolve_policies([])
 
 
+@pytest.mark.slow
 def test_channel_seeds_follow_the_world_name_not_its_list_position(all_run, tmp_path):
     """The cross channel evaluated alone draws the same noise as in the default two-world list."""
     out, _ = all_run
@@ -174,6 +178,7 @@ def test_channel_seeds_follow_the_world_name_not_its_list_position(all_run, tmp_
         assert alone[k] == both[k], k
 
 
+@pytest.mark.slow
 def test_localization_seeds_follow_the_value_of_lambda(all_run, tmp_path):
     """sigma at one lambda evaluated alone equals its entry in a longer list (the tiny list [0, 0.434])."""
     out, _ = all_run
@@ -194,6 +199,7 @@ def test_summary_statistics():
     assert p["mean"] == 0 and p["ci95"][0] == pytest.approx(0.0, abs=1e-12) and 0 < p["ci95"][1] < 0.05
 
 
+@pytest.mark.slow
 def test_channel_period_time_per_column(all_run, capsys):
     """PeriodOccupancy counts each motor in the pixel its centre is nearest to, modulo the period (x clamped
     into the channel); in the channels protocol the time per column of each world sums to the time per period,
@@ -301,6 +307,7 @@ def test_arrival_summary_accounts_for_runs_that_never_arrived():
     assert row[2] == "3 (1 never)" and "all runs (never = 10): mean ≥ 4.00, median 2.00" in row[4]
 
 
+@pytest.mark.slow
 def test_fig4c_tensorboard_scalars_are_logged_at_1000_lambda(all_run):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
