@@ -47,17 +47,20 @@ def line_style(label: str) -> dict:
     return {"color": MOTOR_COLOURS.get(motor, OTHER_COLOUR), "linestyle": ls}
 
 
-SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray", "black", "gold", "navy", "teal",
+                 "maroon", "lime", "indigo", "salmon", "darkkhaki", "slateblue")
 
 
 def line_styles(labels) -> list[dict]:
     """`line_style` of each label; a second controller of the same motor and kind (two learned
-    full-control policies, say) takes a spare colour, so that no two curves look alike."""
-    out, seen, spare = [], set(), iter(SPARE_COLOURS * 10)
+    full-control policies, say) takes a spare colour, so that no two curves look alike (once the
+    spares run out, curves share a look)."""
+    out, seen = [], set()
     for label in labels:
         st = line_style(label)
-        while (st["color"], st["linestyle"]) in seen:
-            st = {**st, "color": next(spare)}
+        if (st["color"], st["linestyle"]) in seen:
+            free = [c for c in SPARE_COLOURS if (c, st["linestyle"]) not in seen]
+            st = {**st, "color": free[0]} if free else st
         seen.add((st["color"], st["linestyle"]))
         out.append(st)
     return out

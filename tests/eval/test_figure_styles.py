@@ -16,3 +16,9 @@ def test_two_controllers_of_one_motor_and_kind_never_look_alike():
     assert len(set(styles)) == 4
     assert styles[0] == (MOTOR_COLOURS["rotor R=1"], "-") and styles[2] == (MOTOR_COLOURS["rotor R=1"], "--")
     assert styles[1][1] == "-" and styles[1][0] != MOTOR_COLOURS["rotor R=1"]
+
+
+def test_many_controllers_of_one_kind_still_get_a_style_each():
+    labels = [f"full-control (run{k})" for k in range(30)]
+    styles = line_styles(labels)
+    assert len(styles) == 30 and len({s["color"] for s in styles[:16]}) == 16
