@@ -16,14 +16,22 @@ Method near walls (documented in docs/PHYSICS.md):
    push it out on the far side of the wall), or the result still overlaps a pixel, lies in an
    obstacle pixel or leaves the map, the translation of that substep is rejected (the motor
    stays; its orientation still moves). A motor therefore never ends up inside an obstacle, and
-   never produces NaN/inf. Tunnelling through an obstacle would need a single substep
-   displacement that lands clear of the wall's far side: > 4a beyond contact for a one-pixel
-   line (the 2a exclusion on both sides), > 5a for the channels' two-pixel walls: at lambda = 2
-   (sigma = 0.57a per axis) a > 7-sigma event.
+   never produces NaN/inf.
+4. Walls of any thickness: a translation longer than SEG_MIN_MOVE = 1.2a is also rejected if its
+   straight segment from the substep's start passes closer than SEG_CLEARANCE = 1.9a to an
+   obstacle pixel centre (`segment_blocked`). A shorter one always keeps 1.9a (its end points keep
+   2a - CONTACT_TOL, so the chord keeps sqrt(1.999^2 - 0.6^2) = 1.907a), so the check would
+   never reject it and is skipped: at the default D_t no substep moves that far, and no result
+   changes. Pixel centres lie on the integer lattice, where no two are between 2 * 1.9a and 4a
+   apart (their squared distance would be 14 or 15, not a sum of two squares): the parts of the
+   free space are the same at 1.9a as at 2a - CONTACT_TOL, so a segment that keeps 1.9a joins
+   two positions of one part. No accepted substep therefore passes through a wall, whatever its
+   thickness, or through a gap narrower than the motor, whatever the kick.
 
 Motors whose whole free-space path through the control step keeps more than the cut-off from
-every pixel feel exactly zero force, so `channel_step` integrates them with the vectorised
-free-space kernel and only the others with the per-substep loop (same noise, same result).
+every pixel, in substeps of at most SEG_MIN_MOVE, feel exactly zero force and pass no wall, so
+`channel_step` integrates them with the vectorised free-space kernel and only the others with the
+per-substep loop (same noise, same result).
 Two implementations of that loop: torch (any device, the reference) and numba (CPU fast path);
 tests check they agree.
 """
@@ -42,6 +50,10 @@ B_PP = 2.2974  # kT/a
 KAPPA = 1.0 / 0.030  # 1/(30 nm) in units of a = 1 um
 DRIFT_CAP = 0.25  # a per substep
 CONTACT_TOL = 1e-3  # accepted positions keep >= CONTACT - CONTACT_TOL from every pixel centre
+SEG_CLEARANCE = 1.9  # a: a translation's straight segment keeps this from every pixel centre (step 4 above)
+SEG_MIN_MOVE = 1.2  # a: shorter translations keep SEG_CLEARANCE anyway and are not checked
+_SEG_SPACING = 1.0  # a: sample points along a checked segment; each one's 5x5 window holds every pixel
+#                     centre within SEG_CLEARANCE of the segment points within _SEG_SPACING / 2 of it
 _PROJECTION_ITERS = 2
 
 _OFFS = torch.stack(torch.meshgrid(torch.arange(-2, 3), torch.arange(-2, 3), indexing="ij"), -1).reshape(-1, 2)
@@ -106,6 +118,25 @@ def crossed_pixel_centre(omap: ObstacleMap, cand: torch.Tensor, start: torch.Ten
     return (occ & (relx * relx + rely * rely < CONTACT * CONTACT) & (relx * sx + rely * sy < 0)).any(-1)
 
 
+def segment_blocked(omap: ObstacleMap, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
+    """(M,) bool: the straight segment start -> end (M, 2) passes closer than SEG_CLEARANCE to an
+    obstacle pixel centre. The pixels come from the 5x5 windows of points every <= _SEG_SPACING
+    along the segments (as many as the longest needs: one host read)."""
+    d = end - start
+    n = max(1, math.ceil(float(d.norm(dim=-1).max()) / _SEG_SPACING))
+    t = torch.arange(n + 1, device=start.device, dtype=start.dtype) / n
+    pts = start[:, None] + t[None, :, None] * d[:, None]  # (M, n+1, 2)
+    occ, relx, rely = _window(omap, pts.reshape(-1, 2))
+    M = start.shape[0]
+    occ, relx, rely = occ.view(M, n + 1, 25), relx.view(M, n + 1, 25), rely.view(M, n + 1, 25)
+    ax = relx + (start[:, None, 0] - pts[..., 0])[..., None]  # start - pixel centre
+    ay = rely + (start[:, None, 1] - pts[..., 1])[..., None]
+    dx, dy = d[:, 0, None, None], d[:, 1, None, None]
+    u = (-(ax * dx + ay * dy) / (dx * dx + dy * dy).clamp(min=1e-12)).clamp(0.0, 1.0)  # closest point
+    qx, qy = ax + u * dx, ay + u * dy
+    return (occ & (qx * qx + qy * qy < SEG_CLEARANCE * SEG_CLEARANCE)).flatten(1).any(-1)
+
+
 def _project_out(omap: ObstacleMap, xy: torch.Tensor, window=None) -> torch.Tensor:
     """`window`: `_window(omap, xy)` of the first iteration, if already made."""
     for i in range(_PROJECTION_ITERS):
@@ -116,13 +147,19 @@ def _project_out(omap: ObstacleMap, xy: torch.Tensor, window=None) -> torch.Tens
     return xy
 
 
-def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: ObstacleMap):
-    """Per-substep integration with Eq. 7 forces and hard-core contact (torch, any device)."""
+def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: ObstacleMap, check_segments: bool = False):
+    """Per-substep integration with Eq. 7 forces and hard-core contact (torch, any device).
+
+    The loop runs without the segment check of step 4 (it needs a host read) and notes the motors
+    that moved more than SEG_MIN_MOVE in a substep; only those are run again with it
+    (`check_segments`), so no substep waits for the device. At the default D_t no motor moves
+    that far."""
     theta_start, theta_end = orientation_path(pose[:, 2], w, params, noise[..., 2])
     xy = pose[:, :2].clone()
     step = (v * params.dt)[:, None]
     prop = torch.stack([step * torch.cos(theta_start), step * torch.sin(theta_start)], -1)  # (M, S, 2)
     sig = params.sigma_r
+    moved_long = torch.zeros(xy.shape[0], dtype=torch.bool, device=xy.device)
     for k in range(params.n_substeps):
         drift = params.mobility * params.dt * obstacle_force(omap, xy)
         norm = drift.norm(dim=-1, keepdim=True)
@@ -134,8 +171,19 @@ def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: Obstac
         crossed = crossed_pixel_centre(omap, cand, xy, window)
         cand = _project_out(omap, cand, window)
         ok = is_valid_position(omap, cand) & ~crossed
+        long_move = ok & ((cand - xy).square().sum(-1) > SEG_MIN_MOVE * SEG_MIN_MOVE)
+        if check_segments:
+            idx = torch.nonzero(long_move).squeeze(-1)
+            if idx.numel():
+                ok[idx] = ~segment_blocked(omap, xy[idx], cand[idx])
+        else:
+            moved_long |= long_move
         xy = torch.where(ok[:, None], cand, xy)
-    return torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
+    out = torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
+    redo = torch.nonzero(moved_long).squeeze(-1)
+    if redo.numel():
+        out[redo] = obstacle_substeps_torch(pose[redo], w[redo], v[redo], params, noise[redo], omap, True)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -226,6 +274,34 @@ if _HAVE_NUMBA:
         cj = min(max(int(math.floor((y + 0.5) * res)), 0), clearance.shape[1] - 1)
         return clearance[ci, cj]
 
+    @numba.njit(cache=True)
+    def _nb_segment_blocked(x0, y0, x1, y1, noff, ncnt, pad, Wm, periodic):
+        """True when the segment (x0, y0) -> (x1, y1) passes closer than SEG_CLEARANCE to an obstacle
+        pixel centre, see `segment_blocked` (the same sample points and windows)."""
+        dx = x1 - x0
+        dy = y1 - y0
+        dd = max(dx * dx + dy * dy, 1e-12)
+        n = max(1, int(math.ceil(math.sqrt(dx * dx + dy * dy) / _SEG_SPACING)))
+        Hp, Wp = ncnt.shape
+        for j in range(n + 1):
+            t = j / n
+            px = x0 + t * dx
+            py = y0 + t * dy
+            yy = py - math.floor(py / Wm) * Wm if periodic else py
+            ci = int(math.floor(px + 0.5))
+            cj = int(math.floor(yy + 0.5))
+            ii = min(max(ci + pad, 0), Hp - 1)
+            jj = min(max(cj + pad, 0), Wp - 1)
+            for q in range(ncnt[ii, jj]):
+                ax = x0 - (ci + noff[ii, jj, q, 0])  # start - pixel centre
+                ay = (y0 - py + yy) - (cj + noff[ii, jj, q, 1])
+                u = min(max(-(ax * dx + ay * dy) / dd, 0.0), 1.0)
+                qx = ax + u * dx
+                qy = ay + u * dy
+                if qx * qx + qy * qy < SEG_CLEARANCE * SEG_CLEARANCE:
+                    return True
+        return False
+
     @numba.njit(cache=True, parallel=True)
     def _nb_channel_step(pose, prop, noise, sig_r, mob_dt, noff, ncnt, pad, clearance, res,
                          H, Wm, periodic, out):
@@ -249,21 +325,24 @@ if _HAVE_NUMBA:
                         dy *= DRIFT_CAP / nrm
                 cx = x + dx + prop[m, k, 0] + sig_r * noise[m, k, 0]
                 cy = y + dy + prop[m, k, 1] + sig_r * noise[m, k, 1]
-                if _nb_clearance(cx, cy, clearance, res, H, Wm, periodic) >= CONTACT:
-                    x = cx
-                    y = cy
-                    continue
-                crossed, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 3, x, y)
-                if crossed > 0.5:  # past a pixel centre: the projection would push it out beyond the wall
-                    continue
-                for _ in range(_PROJECTION_ITERS):
-                    px, py = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 1)
-                    cx += px
-                    cy += py
-                ok, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 2)
-                if ok > 0.5:
-                    x = cx
-                    y = cy
+                if _nb_clearance(cx, cy, clearance, res, H, Wm, periodic) < CONTACT:
+                    crossed, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 3, x, y)
+                    if crossed > 0.5:  # past a pixel centre: the projection would push it out beyond the wall
+                        continue
+                    for _ in range(_PROJECTION_ITERS):
+                        px, py = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 1)
+                        cx += px
+                        cy += py
+                    ok, _unused = _nb_window_push(cx, cy, noff, ncnt, pad, H, Wm, periodic, 2)
+                    if ok < 0.5:
+                        continue
+                mx = cx - x
+                my = cy - y
+                if mx * mx + my * my > SEG_MIN_MOVE * SEG_MIN_MOVE and \
+                        _nb_segment_blocked(x, y, cx, cy, noff, ncnt, pad, Wm, periodic):
+                    continue  # a long move whose straight path passes a wall or a gap too narrow for the motor
+                x = cx
+                y = cy
             out[m, 0] = x
             out[m, 1] = y
 
@@ -334,16 +413,18 @@ def channel_step(
     """One control step in a map, pose (N, 3) -> (N, 3).
 
     torch backend: motors whose whole free-space path keeps more than the cut-off from every
-    pixel take the vectorised free-space kernel (exact: the force is zero there), the others the
-    per-substep loop. numba backend (CPU, 'auto'): one compiled loop per motor with the same
-    arithmetic and the same exact short-cuts.
+    pixel, in substeps of at most SEG_MIN_MOVE, take the vectorised free-space kernel (exact: the
+    force is zero there and no substep passes a wall), the others the per-substep loop. numba
+    backend (CPU, 'auto'): one compiled loop per motor with the same arithmetic and the same exact
+    short-cuts.
     """
     if noise is None:
         noise = draw_noise(pose.shape[0], params, generator=generator, device=pose.device, dtype=pose.dtype)
     if use_numba(pose.device, backend):
         return channel_step_numba(pose, w, v, params, omap, noise)
     xy_path, theta_end = free_space_path(pose, w, v, params, noise)
-    far = (omap.clearance_at(xy_path) > CUTOFF).all(dim=1)
+    moves = (xy_path[:, 1:] - xy_path[:, :-1]).square().sum(-1)
+    far = (omap.clearance_at(xy_path) > CUTOFF).all(dim=1) & (moves <= SEG_MIN_MOVE * SEG_MIN_MOVE).all(dim=1)
     out = torch.cat([xy_path[:, -1], wrap_angle(theta_end)[:, None]], -1)
     near = torch.nonzero(~far).squeeze(-1)
     if near.numel():
