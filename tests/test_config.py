@@ -139,28 +139,21 @@ def test_integer_fields_accept_a_whole_float_from_the_command_line():
         check_config(_cfg("agent.gamma=true"), TRAIN_RULES)  # a bool is not a number here
 
 
-def test_default_R_table_is_conf_motor():
-    """physics.motors.DEFAULT_R (gym ids, evaluate's baselines) is conf/motor/*.yaml's R."""
+@pytest.mark.parametrize("module,table,key", [
+    ("mmtorchrl.physics.motors", "DEFAULT_R", "R"),  # the gym ids', evaluate's baselines' R
+    ("mmtorchrl.envs.motor_env", "DEFAULT_MAX_STEPS", "max_steps"),  # MotorEnv without max_steps, the gym ids
+])
+def test_python_default_tables_are_conf_motor(module, table, key):
+    """The per-motor defaults kept in Python for use without Hydra are conf/motor/*.yaml's: one value each."""
+    import importlib
+
     import yaml
 
-    from mmtorchrl.physics.motors import DEFAULT_R, MOTOR_TYPES
-
-    root = os.path.join(os.path.dirname(__file__), "..", "conf", "motor")
-    assert set(DEFAULT_R) == set(MOTOR_TYPES)
-    for motor, R in DEFAULT_R.items():
-        with open(os.path.join(root, f"{motor}.yaml")) as f:
-            assert yaml.safe_load(f)["R"] == R, motor
-
-
-def test_default_max_steps_table_is_conf_motor():
-    """envs.motor_env.DEFAULT_MAX_STEPS (MotorEnv without max_steps, the gym ids) is conf/motor/*.yaml's max_steps."""
-    import yaml
-
-    from mmtorchrl.envs.motor_env import DEFAULT_MAX_STEPS
     from mmtorchrl.physics.motors import MOTOR_TYPES
 
+    values = getattr(importlib.import_module(module), table)
     root = os.path.join(os.path.dirname(__file__), "..", "conf", "motor")
-    assert set(DEFAULT_MAX_STEPS) == set(MOTOR_TYPES)
-    for motor, steps in DEFAULT_MAX_STEPS.items():
+    assert set(values) == set(MOTOR_TYPES)
+    for motor, value in values.items():
         with open(os.path.join(root, f"{motor}.yaml")) as f:
-            assert yaml.safe_load(f)["max_steps"] == steps, motor
+            assert yaml.safe_load(f)[key] == value, motor
