@@ -102,7 +102,8 @@ def test_a_crafted_checkpoint_is_refused_by_train_py_and_evaluate_py(tmp_path):
                            text=True, timeout=300)
         assert p.returncode == 2, (script, p.stdout[-2000:], p.stderr[-2000:])
         line = _one_line(p.stderr)
-        assert line.startswith("error: checkpoint:") and "refused" in line and str(evil) in line, line
+        assert line.startswith(("error: checkpoint:", "error: policies[0]: checkpoint:")), line
+        assert "refused" in line and str(evil) in line, line
         assert not marker.exists(), script
 
 
