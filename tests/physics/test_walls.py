@@ -204,7 +204,7 @@ def _soak_module():
     import importlib.util
     import os
 
-    spec = importlib.util.spec_from_file_location("soak", os.path.join(os.path.dirname(__file__), "..", "benchmarks",
+    spec = importlib.util.spec_from_file_location("soak", os.path.join(os.path.dirname(__file__), "..", "..", "benchmarks",
                                                                        "soak.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
