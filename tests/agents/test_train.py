@@ -435,8 +435,8 @@ def test_preact_penalty_reuses_the_losses_actor_forward(tmp_path, agent):
     exactly one forward with a graph is recorded, equal to a fresh pre-activation of that batch."""
     from mmtorchrl.agents.trainer import Trainer
 
-    tr = Trainer(cfg(f"agent={agent}", "collector.total_frames=128", "train.eval.num_episodes=0"),
-                 run_dir=tmp_path)
+    tr = Trainer(cfg(f"agent={agent}", "collector.total_frames=128", "train.eval.num_episodes=0",
+                     "train.logger.backend=none"), run_dir=tmp_path)  # a run to sample from; its logs play no part
     tr.run()
     batch = tr.replay.sample()
     with tr.actor.module.recording_pre_activation() as pres:

@@ -44,15 +44,12 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("script, args, line", [
+@pytest.mark.parametrize("script, args, line", [  # one per script: its `__main__` block, in a process of its own
     ("gpu_scale.py", ["--sizes", "0"], "gpu_scale.py: error: argument --sizes: must be an integer >= 1, got '0'"),
-    ("gpu_scale.py", ["--device", "foo"], "error: --device: unknown device 'foo'; allowed: cpu, cuda, cuda:N"),
     ("sim_throughput.py", ["--worlds", "moon"], "error: world: unknown world 'moon'; allowed:"),
     ("soak.py", ["--worlds", "free_space"], "error: --worlds: 'free_space' has no walls to soak; allowed:"),
     ("update_cost.py", ["--repeats", "0"], "update_cost.py: error: argument --repeats: must be an integer >= 1"),
     ("vs_sb3.py", ["--from-json", "/no/such.json"], "error: --from-json: cannot read '/no/such.json' as JSON"),
-    ("update_cost.py", ["--", "env.foo=1"], "error: env.foo: no such config key; keys of env: num_envs"),
-    ("vs_sb3.py", ["--", "motor=rotr"], "error: motor: unknown option 'rotr'; allowed: full_control, rotor, translator"),
 ])
 def test_benchmark_bad_input_is_one_error_line(script, args, line):
     """Bad flags end in one `error:` line and exit 2 (argparse's usage line may precede it), not a traceback."""
@@ -61,9 +58,30 @@ def test_benchmark_bad_input_is_one_error_line(script, args, line):
 
     r = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", script), *args], capture_output=True,
                        text=True, timeout=180, env=dict(os.environ, OMP_NUM_THREADS="1"))
-    err = [x for x in r.stderr.splitlines() if x.strip() and not x.startswith("usage:") and not x.startswith(" ")]
-    assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
+    _one_error_line(r.returncode, r.stderr, line)
     assert "Traceback" not in r.stderr
+
+
+def _one_error_line(status, stderr, line):
+    err = [x for x in stderr.splitlines() if x.strip() and not x.startswith("usage:") and not x.startswith(" ")]
+    assert status == 2 and len(err) == 1 and err[0].startswith(line), stderr
+
+
+@pytest.mark.slow  # gpu_scale's import probes CUDA (~3 s)
+@pytest.mark.parametrize("script, args, line", [
+    ("gpu_scale.py", ["--device", "foo"], "error: --device: unknown device 'foo'; allowed: cpu, cuda, cuda:N"),
+    ("update_cost.py", ["--", "env.foo=1"], "error: env.foo: no such config key; keys of env: num_envs"),
+    ("vs_sb3.py", ["--", "motor=rotr"], "error: motor: unknown option 'rotr'; allowed: full_control, rotor, translator"),
+])
+def test_benchmark_bad_config_is_one_error_line_from_main(script, args, line, capsys):
+    """More of the scripts' checks, through `one_line_main(main)` as their `__main__` blocks run it
+    (test_benchmark_bad_input_is_one_error_line runs each block itself): any other exception than the
+    exit fails the test, as a traceback would fail the script."""
+    from mmtorchrl.cli.common import one_line_main
+
+    with pytest.raises(SystemExit) as info:
+        one_line_main(_load(script[:-3]).main, args)
+    _one_error_line(info.value.code, capsys.readouterr().err, line)
 
 
 def test_sim_throughput_numpy_yardstick_is_the_reference_loop():

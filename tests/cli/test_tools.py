@@ -54,11 +54,20 @@ def test_demo_bad_input_is_one_line(args, line):
 
 
 @pytest.mark.slow
-def test_dp_bad_input_is_one_line():
-    for args, line in ((["--R", "-1"], "error: motor.R: turning radius must be a finite number > 0, got -1.0"),
-                       (["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),
+def test_dp_bad_input_is_one_line(capsys):
+    """`python -m mmtorchrl.cli.dp` with a bad value: one line, exit 2; the other bad values through
+    `one_line_main(main)`, as its `__main__` block runs it (any other exception fails the test)."""
+    from mmtorchrl.cli import dp
+    from mmtorchrl.cli.common import one_line_main
+
+    r = subprocess.run([sys.executable, "-m", "mmtorchrl.cli.dp", "--motor", "rotor", "--R", "-1"],
+                       capture_output=True, text=True)
+    err = r.stderr.strip().splitlines()
+    line = "error: motor.R: turning radius must be a finite number > 0, got -1.0"
+    assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
+    for args, line in ((["--spacing", "0"], "error: dp.spacing: must be a number > 0, got 0.0"),
                        (["--task", "transport", "--lam", "5"], "error: --lam: not used by --task transport")):
-        r = subprocess.run([sys.executable, "-m", "mmtorchrl.cli.dp", "--motor", "rotor", *args],
-                           capture_output=True, text=True)
-        err = r.stderr.strip().splitlines()
-        assert r.returncode == 2 and len(err) == 1 and err[0].startswith(line), r.stderr
+        with pytest.raises(SystemExit) as info:
+            one_line_main(dp.main, ["--motor", "rotor", *args])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert info.value.code == 2 and len(err) == 1 and err[0].startswith(line), err
