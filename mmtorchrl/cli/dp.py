@@ -23,13 +23,31 @@ def main(argv=None):
     localization: objective "stay" on a +-6a grid at 0.125a (3 tau horizon) unless given, and
     sigma measured as in Fig. 4c (50 tau warm-up, then the mean distance over --duration tau).
     """
-    import argparse
-    import time
+    a = _parser().parse_args(argv)
+    given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
+    if a.task in ("transport", "channel_transport"):  # fixed noise, 100 runs of its own: say so, never ignore
+        for flag, value, default in (("--lam", a.lam, None), ("--goal", a.goal, None), ("--runs", a.runs, 1000),
+                                     ("--duration", a.duration, 300.0)):
+            if value != default:
+                raise ConfigError(f"{flag}: not used by --task {a.task} (the transport DP runs at the default noise "
+                                  f"and checks its controller over 100 runs); allowed there: the DP settings, --motor, "
+                                  "--R" + (", --world, --headings" if a.task == "channel_transport" else ""))
+    if a.task == "channel_transport":
+        _channel_transport(a, given)
+    elif a.task == "transport":
+        s = dataclasses.replace(TRANSPORT_SETTINGS, **given)
+        dp, achieved, ci = transport_check(a.motor, a.R, s, runs=100)
+        print(f"{a.motor} R={dp.params.R:g} transport: DP ceiling {dp.ceiling:.4f} v_max (360 headings, "
+              f"{dp.actions.shape[0]} actions, {s.samples} noise draws); its controller in the env, 100 runs, "
+              f"50 tau: {achieved:.4f} +- {ci:.4f}")
+    else:
+        _grid_task(a, given)
 
-    from mmtorchrl.controllers.baselines import BaselinePolicy
+
+def _parser():
+    import argparse
+
     from mmtorchrl.controllers.dp_channel import CHANNEL_DP_WORLDS
-    from mmtorchrl.envs import MotorEnv
-    from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 
     p = argparse.ArgumentParser(prog="python -m mmtorchrl.cli.dp", description=main.__doc__.split("\n\n")[0])
     p.add_argument("--motor", default="rotor", choices=["full_control", "rotor", "translator"])
@@ -50,37 +68,35 @@ def main(argv=None):
         p.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=None,
                        help=f"default {f.default} (timed_arrival) / {getattr(DPSettings.navigation(), f.name)} "
                             f"(navigation) / {getattr(TRANSPORT_SETTINGS, f.name)} (transport)")
-    a = p.parse_args(argv)
-    given = {k: getattr(a, k) for k in DPSettings.__dataclass_fields__ if getattr(a, k) is not None}
-    if a.task in ("transport", "channel_transport"):  # SPEC's noise, 100 runs of its own: say so, never ignore
-        for flag, value, default in (("--lam", a.lam, None), ("--goal", a.goal, None), ("--runs", a.runs, 1000),
-                                     ("--duration", a.duration, 300.0)):
-            if value != default:
-                raise ConfigError(f"{flag}: not used by --task {a.task} (the transport DP runs at SPEC's noise and "
-                                  f"checks its controller over 100 runs); allowed there: the DP settings, --motor, --R"
-                                  + (", --world, --headings" if a.task == "channel_transport" else ""))
-    if a.task == "channel_transport":
-        from mmtorchrl.controllers.dp_channel import ChannelDPSettings
-        from mmtorchrl.eval.dp_check import channel_transport_check
+    return p
 
-        kw = {k: v for k, v in given.items() if k in ChannelDPSettings.__dataclass_fields__}
-        if a.headings is not None:
-            kw["headings"] = a.headings
-        cs = ChannelDPSettings(**kw)
-        t0 = time.perf_counter()
-        dp, achieved, ci = channel_transport_check(a.motor, a.R, a.world, cs, runs=100, progress=True)
-        print(f"{a.motor} R={dp.params.R:g} {a.world} transport: DP table's gain {dp.ceiling:.4f} v_max "
-              f"({dp.nodes.shape[0]} nodes = {dp.nx} x {dp.ny} x {dp.K}, {dp.actions.shape[0]} actions, {cs.samples} "
-              f"draws, {dp.iterations} sweeps, {time.perf_counter() - t0:.0f} s); its controller in the env, "
-              f"100 runs, 50 tau from (14, 5, 0): {achieved:.4f} +- {ci:.4f}")
-        return
-    if a.task == "transport":
-        s = dataclasses.replace(TRANSPORT_SETTINGS, **given)
-        dp, achieved, ci = transport_check(a.motor, a.R, s, runs=100)
-        print(f"{a.motor} R={dp.params.R:g} transport: DP ceiling {dp.ceiling:.4f} v_max (360 headings, "
-              f"{dp.actions.shape[0]} actions, {s.samples} noise draws); its controller in the env, 100 runs, "
-              f"50 tau: {achieved:.4f} +- {ci:.4f}")
-        return
+
+def _channel_transport(a, given):
+    import time
+
+    from mmtorchrl.controllers.dp_channel import ChannelDPSettings
+    from mmtorchrl.eval.dp_check import channel_transport_check
+
+    kw = {k: v for k, v in given.items() if k in ChannelDPSettings.__dataclass_fields__}
+    if a.headings is not None:
+        kw["headings"] = a.headings
+    cs = ChannelDPSettings(**kw)
+    t0 = time.perf_counter()
+    dp, achieved, ci = channel_transport_check(a.motor, a.R, a.world, cs, runs=100, progress=True)
+    print(f"{a.motor} R={dp.params.R:g} {a.world} transport: DP table's gain {dp.ceiling:.4f} v_max "
+          f"({dp.nodes.shape[0]} nodes = {dp.nx} x {dp.ny} x {dp.K}, {dp.actions.shape[0]} actions, {cs.samples} "
+          f"draws, {dp.iterations} sweeps, {time.perf_counter() - t0:.0f} s); its controller in the env, "
+          f"100 runs, 50 tau from (14, 5, 0): {achieved:.4f} +- {ci:.4f}")
+
+
+def _grid_task(a, given):
+    """timed_arrival, navigation, localization: a table on the (x, y) grid around the target."""
+    import time
+
+    from mmtorchrl.controllers.baselines import BaselinePolicy
+    from mmtorchrl.envs import MotorEnv
+    from mmtorchrl.envs.rollout import rollout, start_state, steps_for
+
     if a.task == "localization":  # "stay" on a fixed grid (the figures in docs/RESULTS.md)
         given = {"half_width": 6.0, "spacing": 0.125, "objective": "stay", **given}
     goal = a.goal or ([20.0, 20.0] if a.task == "timed_arrival" else [10.0, 0.0])

@@ -51,7 +51,7 @@ def test_motors_driven_at_walls_stay_outside_obstacles(make, lam):
     assert contacts > 1000  # the test really drove motors into the walls
 
 
-@pytest.mark.parametrize("lam", [0.18, 2.0])
+@pytest.mark.parametrize("lam", [0.18, pytest.param(2.0, marks=pytest.mark.slow)])
 def test_torch_backend_also_keeps_motors_out(lam):
     omap = prepare_map(square_channel(), sensor_size=30)
     p = make_motor_params("rotor", R=1.0, lam=lam)
