@@ -30,11 +30,24 @@ def launch_overrides() -> list[str]:
 @hydra.main(config_path="conf", config_name="config", version_base=None)
 @one_line_errors
 def main(cfg):
+    os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL's INFO lines (storage initialised) tell a user nothing
     from mmtorchrl.agents.trainer import train  # torch and the package load only once the command line is checked
+    from mmtorchrl.eval.run_report import lines, report_run, scalars, sweep_line
 
-    summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir, overrides=launch_overrides())
-    keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
-    print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
+    reports = []
+
+    def report(summary):  # best.pt on the report's protocol, logged at the last frame (report/ scalars)
+        reports.append(report_run(summary, cfg))
+        return scalars(reports[0]["figures"])
+
+    summary = train(cfg, run_dir=HydraConfig.get().runtime.output_dir, overrides=launch_overrides(), on_finish=report)
+    if reports and HydraConfig.get().mode == RunMode.MULTIRUN:
+        print(sweep_line(reports[0]))  # the sweep's table follows at its end (mmtorchrl.cli.sweep)
+    elif reports:
+        print("\n".join(lines(reports[0])))
+    else:
+        keys = ("frames", "updates", "episodes", "best_eval_success", "final_eval_success", "run_dir")
+        print(" ".join(f"{k}={summary[k]}" for k in keys if k in summary))
     if summary.get("stop_signal"):  # stopped by Ctrl-C / SIGTERM with last.pt saved: exit as that signal would
         if HydraConfig.get().mode == RunMode.MULTIRUN:
             print("the sweep stops here: its later jobs did not run", file=sys.stderr)

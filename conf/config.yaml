@@ -61,6 +61,9 @@ ship:                     # how `python -m mmtorchrl.cli.ship <run>/checkpoints/
 resume: null              # path to a checkpoint (or its run dir) to continue training from
 
 hydra:
+  callbacks:
+    sweep_table:          # a sweep (-m) ends with the table of its runs (mmtorchrl/cli/sweep.py)
+      _target_: mmtorchrl.cli.sweep.SweepTable
   run:                    # one run: outputs/<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>/<time> (a map file: <world> = map_<its stem>)
     dir: outputs/${motor.name}_R${motor.R}_lam${env.lam}_${world_tag:${world.name}}_${task.name}_seed${env.seed}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:                  # -m: outputs/multirun/<time>/<job>_<motor>_R<R>_lam<lambda>_<world>_<task>_seed<seed>

@@ -263,9 +263,13 @@ def list_pretrained() -> list:
     return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
 
 
-def load_policy(path_or_name, device="cpu", env=None) -> Policy:
-    """Deterministic policy from a checkpoint file, a run dir or a shipped name (see list_pretrained()).
-    With `env`, also checks that it matches the motor type and sensor size."""
+def load_policy(path_or_name, device="cpu", env=None, actor: str = "online") -> Policy:
+    """Deterministic policy from a checkpoint file, a run dir (its checkpoints/best.pt, else last.pt) or
+    a shipped name (see list_pretrained()). With `env`, also checks that it matches the motor type and sensor size. `actor` (training
+    checkpoints only): online (default), target (the loss's Polyak-averaged actor) or best (the one
+    whose evaluation made the checkpoint best.pt, `train.eval.target_actor`)."""
+    if actor not in ACTORS:
+        raise ConfigError(f"load_policy: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
     p = Path(str(path_or_name))
     if not p.exists() and (PRETRAINED_DIR / f"{path_or_name}.pt").is_file():
         p = PRETRAINED_DIR / f"{path_or_name}.pt"
@@ -273,14 +277,16 @@ def load_policy(path_or_name, device="cpu", env=None) -> Policy:
         names = ", ".join(list_pretrained()) or "none shipped yet"
         raise ConfigError(f"load_policy: {str(path_or_name)!r} is neither a checkpoint file nor a pretrained name "
                           f"({names})")
+    if p.is_dir() and (p / "checkpoints" / "best.pt").is_file():  # a run: its best evaluation, not its latest
+        p = p / "checkpoints" / "best.pt"
     ckpt = load_checkpoint(p, map_location=device)
     try:
         net = NetConfig(**ckpt["net"])
-        actor = Actor(net)
-        actor.load_state_dict(ckpt["actor"])
+        module = Actor(net)
+        module.load_state_dict(_actor_weights(ckpt, actor))
     except (KeyError, TypeError, RuntimeError) as e:
         raise ConfigError(f"load_policy: {ckpt['path']!r} has no usable actor ({type(e).__name__})") from None
-    policy = Policy(actor, net, ckpt.get("meta", {})).to(device).eval()
+    policy = Policy(module, net, ckpt.get("meta", {})).to(device).eval()
     for prm in policy.parameters():
         prm.requires_grad_(False)
     if env is not None:
@@ -290,6 +296,26 @@ def load_policy(path_or_name, device="cpu", env=None) -> Policy:
 
 ACTORS = ("online", "target", "best")
 _TARGET_ACTOR = "target_actor_network_params.module."
+
+
+def _actor_weights(ckpt: dict, actor: str) -> dict:
+    """The state dict of `actor` (ACTORS) in a checkpoint. A policy file holds one actor: its own for
+    online (the default) and best; target only if that is the one it holds."""
+    exported = ckpt.get("export")
+    if exported:
+        stored = exported.get("actor", "online")
+        if actor in ("online", "best", stored):
+            return ckpt["actor"]
+        raise ConfigError(f"load_policy: {ckpt['path']!r} is a policy file holding the {stored} actor only; "
+                          f"use actor=online or the run's checkpoints/best.pt")
+    if actor == "best":
+        actor = ckpt.get("best_actor", "online")
+    if actor == "online":
+        return ckpt["actor"]
+    weights = target_actor_weights(ckpt.get("loss"))
+    if not weights:
+        raise ConfigError(f"load_policy: {ckpt['path']!r} holds no target actor")
+    return weights
 
 
 def target_actor_weights(loss_state: dict) -> dict:

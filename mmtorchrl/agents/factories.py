@@ -83,7 +83,8 @@ def make_collector(cfg, train_env, policy, total_frames: int, device="cpu"):
     n = train_env.batch_size[0]
     if fpb % n:
         raise ConfigError(f"collector.frames_per_batch: must be a multiple of env.num_envs ({n}), got {fpb}")
-    return Collector(train_env, policy, frames_per_batch=fpb, total_frames=max(int(total_frames), fpb),
+    total = -(-max(int(total_frames), fpb) // fpb) * fpb  # whole batches: the collector rounds up to them anyway
+    return Collector(train_env, policy, frames_per_batch=fpb, total_frames=total,
                      split_trajs=False, device=device, init_random_frames=int(cfg.collector.init_random_frames))
 
 

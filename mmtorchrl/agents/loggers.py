@@ -100,8 +100,9 @@ def run_figures(run_dir, make_policy_map):
 
 
 class Progress:
-    """tqdm bar over the run's frames (train.logger.progress) with the training episodes' success,
-    the curriculum distance, frames per second and the last evaluation's success; a no-op when off."""
+    """tqdm bar over the run's frames (train.logger.progress): elapsed and remaining time, the training
+    episodes' success, the curriculum distance, frames per second, and the last evaluation's success and
+    (free space) transport estimate; a no-op when off."""
 
     def __init__(self, enabled: bool, total: int, initial: int):
         self.bar = None
@@ -110,6 +111,7 @@ class Progress:
 
             self.bar = tqdm(total=total, initial=initial, unit="frame", dynamic_ncols=True, smoothing=0.1)
         self.frames0, self.t0 = initial, time.perf_counter()
+        self.last_eval = {}  # the last evaluation's figures, shown until the next one
 
     def update(self, n: int, rec: dict, distance: float):
         if self.bar is None:
@@ -118,7 +120,11 @@ class Progress:
         fps = (rec["frames"] - self.frames0) / (time.perf_counter() - self.t0)
         post = {"succ": f"{rec.get('episode_success', float('nan')):.2f}", "D": f"{distance:.0f}", "fps": f"{fps:.0f}"}
         if "eval/success_rate" in rec:
-            post["eval"] = f"{rec['eval/success_rate']:.2f}"
+            self.last_eval = {"eval": f"{rec['eval/success_rate']:.2f}"}
+            transport = [rec[k] for k in ("eval/transport", "eval_target/transport") if k in rec]
+            if transport:  # the better actor's quick free-space transport estimate (v_max)
+                self.last_eval["transport"] = f"{max(transport):.3f}"
+        post.update(self.last_eval)
         self.bar.set_postfix(post, refresh=False)
 
     def close(self):

@@ -11,6 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from mmtorchrl.agents.checkpoint import target_actor_weights
 from mmtorchrl.envs.factory import make_env
+from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 from mmtorchrl.envs.worlds import check_room, min_distance_or_threshold, sample_start_goal
 from mmtorchrl.errors import ConfigError
 from mmtorchrl.physics.motors import ACTION_NAMES
@@ -75,6 +76,25 @@ class FixedEvalSet:
         return out
 
 
+class TransportProbe:
+    """A quick estimate of free-space transport (Fig. 4b's protocol, smaller): `runs` motors from
+    (0, 0, 0) towards (1000, 0) for `duration` tau, their mean displacement along x / (duration v_max),
+    with the same noise at every evaluation (`seed`). Reported as eval/transport; not used by best.pt."""
+
+    def __init__(self, make_env, seed: int, runs: int = 32, duration: float = 20.0):
+        self.env = make_env(num_envs=int(runs), seed=seed)
+        self.seed, self.steps = seed, steps_for(duration)
+        self.duration = self.steps * self.env.params.t_c
+
+    @torch.no_grad()
+    def run(self, policy) -> float:
+        env = self.env
+        env.set_seed(self.seed)
+        td = start_state(env, torch.zeros(3), torch.tensor([[1000.0, 0.0]], device=env.device))
+        r = rollout(env, policy, td, self.steps, record_every=None, progress=False)
+        return r["td"].get("pose")[:, 0].mean().item() / (self.duration * env.params.v_max)
+
+
 def arrival(ev: dict) -> float:
     """An evaluation's mean arrival time, inf when nothing arrived (NaN)."""
     a = ev["mean_arrival_time"]
@@ -94,8 +114,9 @@ class ModelSelection:
              "best_window": -1.0}  # its window rate (train.eval.criterion=window)
 
     def __init__(self, eval_set: FixedEvalSet | None, actor=None, criterion: str = "success",
-                 terminates_on_arrival: bool = True, target_actor: bool = False):
+                 terminates_on_arrival: bool = True, target_actor: bool = False, probe: TransportProbe | None = None):
         self.eval_set, self.criterion, self.terminates = eval_set, criterion, terminates_on_arrival
+        self.probe = probe  # eval/transport beside each evaluation (free space)
         self.target_actor = copy.deepcopy(actor) if eval_set is not None and target_actor else None
         self.load_state_dict({})
 
@@ -131,11 +152,15 @@ class ModelSelection:
         the caller writes best.pt)."""
         ev = self.eval_set.run(actor)
         rec = {f"eval/{k}": v for k, v in ev.items()}
+        if self.probe is not None:
+            rec["eval/transport"] = self.probe.run(actor)
         which = "online"
         if self.target_actor is not None:  # the Polyak average: best.pt may come from it
             self.target_actor.module.load_state_dict(target_actor_weights(loss_module.state_dict()))
             ev_target = self.eval_set.run(self.target_actor)
             rec.update({f"eval_target/{k}": v for k, v in ev_target.items()})
+            if self.probe is not None:
+                rec["eval_target/transport"] = self.probe.run(self.target_actor)
             if self.beats(ev_target, ev):
                 ev, which = ev_target, "target"
         better = self.is_better(ev)  # higher success; at equal success, faster arrival
@@ -160,7 +185,11 @@ def make_selection(cfg, env, actor, final_distance: float) -> ModelSelection:
         eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes),
                                 float(e.max_distance) if e.max_distance else final_distance, seed=int(e.seed),
                                 min_distance=eval_min, window=float(e.get("window", 1.0)))
-    return ModelSelection(eval_set, actor, criterion, env.task.terminates_on_arrival, bool(e.get("target_actor")))
+    probe = None
+    if eval_set is not None and env.world == "free_space" and env.task.name in ("navigation", "localization"):
+        probe = TransportProbe(lambda **kw: make_env(cfg, **kw), seed=int(e.seed) + 1)
+    return ModelSelection(eval_set, actor, criterion, env.task.terminates_on_arrival, bool(e.get("target_actor")),
+                          probe)
 
 
 @torch.no_grad()

@@ -134,10 +134,12 @@ class Trainer:
         self.curriculum.advance(0, self.env)
 
     # ---- the loop ------------------------------------------------------------------------------
-    def run(self) -> dict:
+    def run(self, on_finish=None) -> dict:
         """Train to collector.total_frames, batch by batch; a stop request (`request_stop`: Ctrl-C,
-        SIGTERM) ends the run after its batch with last.pt saved."""
+        SIGTERM) ends the run after its batch with last.pt saved. `on_finish(summary)`, called once a run
+        has finished (not when stopped), returns scalars logged at the last frame (train.py's report)."""
         cfg, t = self.cfg, self.cfg.train
+        wall0 = time.perf_counter()
         total = int(cfg.collector.total_frames)
         if total <= self.frames:
             return self.summary()
@@ -192,7 +194,9 @@ class Trainer:
             stream.close()  # puts the previous signal handlers back
             batches.close()
             bar.close()
-        s = self.summary()
+        s = self.summary() | {"wall_s": time.perf_counter() - wall0}
+        if on_finish is not None and not self.interrupted:
+            log.scalars(on_finish(s), self.frames)
         if log.enabled:
             log.finish(cfg, s, self.frames)
             run_figures(self.run_dir, lambda: policy_map_figure(self.actor, self.net, self.device,
@@ -366,10 +370,11 @@ class Trainer:
         return s
 
 
-def train(cfg, run_dir=None, overrides=None) -> dict:
+def train(cfg, run_dir=None, overrides=None, on_finish=None) -> dict:
     """Train from a composed config; returns a summary dict (frames, updates, eval success, run_dir).
-    `overrides`: the command line's overrides, saved in the checkpoints for `resume=<run dir>`."""
+    `overrides`: the command line's overrides, saved in the checkpoints for `resume=<run dir>`;
+    `on_finish`: see Trainer.run."""
     tr = Trainer(cfg, run_dir, overrides)
-    out = tr.run()
+    out = tr.run(on_finish)
     out["history"] = tr.history
     return out

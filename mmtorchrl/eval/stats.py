@@ -107,3 +107,21 @@ def proportion(successes: int, n: int, **extra) -> dict:
     c = (p + z * z / (2 * n)) / den
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return dict(n=n, mean=p, std=math.sqrt(p * (1 - p)), ci95=[c - h, c + h], **extra)
+
+
+def median_ci(x) -> list:
+    """Distribution-free 95% interval of the median: [x_(k), x_(n-k+1)] of the sorted values with the
+    largest k whose binomial coverage 1 - 2 P(Bin(n, 1/2) <= k - 1) is still >= 95%. Values may be
+    +inf (runs that never arrived); [None, None] below n = 6, where no such k exists."""
+    a = np.sort(_np(x))
+    n = int(a.size)
+    k, tail = 0, 0.0
+    while True:
+        nxt = tail + math.comb(n, k) / 2.0 ** n  # P(Bin <= k)
+        if 2 * nxt > 0.05:
+            break
+        tail, k = nxt, k + 1
+    if k == 0:
+        return [None, None]
+    lo, hi = float(a[k - 1]), float(a[n - k])
+    return [lo, hi if math.isfinite(hi) else None]
