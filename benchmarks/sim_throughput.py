@@ -10,8 +10,8 @@ sensor gather for every motor at every substep, no short-cuts). "kernels" is the
 sensor + reward work called directly, without TorchRL's EnvBase.step bookkeeping. Figures are
 motor control-steps/s and the ratios to the reference.
 
-When N = 1024 is measured, a numpy per-substep free-space loop (issue 2's own yardstick: "a numpy
-per-substep loop does about 150 k") is timed in the same run too, and issue 2's targets are
+When N = 1024 is measured, a numpy per-substep free-space loop (the yardstick of the speed targets, quoted
+at about 150 k motor-steps/s) is timed in the same run too, and the targets are
 printed beside the measured figures both as stated (1.5 M free, 300 k square channel at N = 1024)
 and scaled by this run's numpy loop (10x and 2x it), since the speed of this shared VM varies.
 """
@@ -92,7 +92,7 @@ def bench(world: str, n: int, seconds: float, device: str):
 
 
 def numpy_step(x, y, th, w, v, p, rng=None, noise=None):
-    """The issue's yardstick: one control step as a numpy loop over the 100 substeps (float64),
+    """The speed targets' yardstick: one control step as a numpy loop over the 100 substeps (float64),
     noise drawn per substep from `rng` (or taken from `noise`, (N, S, 3), for the test)."""
     for k in range(p.n_substeps):
         xi = rng.standard_normal((3, x.shape[0])) if noise is None else noise[:, k, :].T
@@ -115,13 +115,13 @@ def numpy_reference(n: int, seconds: float) -> float:
     return n / timed(run, seconds, min_reps=1)
 
 
-TARGETS = {"free_space": (1.5e6, 10.0), "square_channel": (3.0e5, 2.0)}  # issue 2 at N = 1024: absolute, x numpy
+TARGETS = {"free_space": (1.5e6, 10.0), "square_channel": (3.0e5, 2.0)}  # speed targets at N = 1024: absolute, x numpy
 
 
 def print_targets(rows, numpy_rate: float):
-    """Issue 2's targets at N = 1024 beside this run's MotorEnv.step figures: as stated, and scaled
-    by this run's numpy loop (the issue quotes ~150 k for it, so 1.5 M = 10x and 300 k = 2x)."""
-    print(f"numpy per-substep free-space loop, N = 1024: {numpy_rate:,.0f} motor-steps/s (issue 2 quotes ~150 k)")
+    """The speed targets at N = 1024 beside this run's MotorEnv.step figures: as stated, and scaled
+    by this run's numpy loop (the targets quote ~150 k for it, so 1.5 M = 10x and 300 k = 2x)."""
+    print(f"numpy per-substep free-space loop, N = 1024: {numpy_rate:,.0f} motor-steps/s (the targets quote ~150 k)")
     out = {}
     for world, n, ours, _kern, _ref in rows:
         if n != 1024 or world not in TARGETS:
@@ -129,7 +129,7 @@ def print_targets(rows, numpy_rate: float):
         absolute, times = TARGETS[world]
         scaled = times * numpy_rate
         out[world] = (ours, absolute, scaled)
-        print(f"issue 2 target, {world} N = 1024: MotorEnv.step {ours:,.0f} = {ours / numpy_rate:.1f}x numpy; "
+        print(f"speed target, {world} N = 1024: MotorEnv.step {ours:,.0f} = {ours / numpy_rate:.1f}x numpy; "
               f"stated {absolute:,.0f} {'met' if ours >= absolute else 'missed'}; "
               f"scaled {times:g}x numpy = {scaled:,.0f} {'met' if ours >= scaled else 'missed'}")
     return out

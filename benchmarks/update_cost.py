@@ -1,15 +1,14 @@
-"""Cost of one `Trainer.update()` (what train.py does per gradient step) with and without the
-per-update savings of 2026-12-15, each measured in the same run and printed as a ratio to the
-current trainer.
+"""Cost of one `Trainer.update()` (what train.py does per gradient step) with and without each of its
+per-update savings, each measured in the same run and printed as a ratio to the trainer as it is.
 
     python benchmarks/update_cost.py                  # free space, MLP 256-256, batch 256 (vs_sb3's task)
     python benchmarks/update_cost.py --task square    # square-channel recipe with DDPG, cnn_small
 
-Variants (each swaps one piece of the current trainer back):
+Variants (each swaps one piece of the trainer for the slower alternative):
   torchrl SoftUpdate     torchrl's per-parameter soft update loop instead of ForeachSoftUpdate
   per-tensor Adam        torch.optim.Adam(foreach=False) (torch's CPU default) instead of foreach=True
   second actor pass      the preact_l2 penalty on a separate actor forward instead of the loss's own
-  all three (before)     the trainer as it was before these changes
+  all three (before)     all three alternatives at once: the trainer without any of the savings
   fused Adam             torch.optim.Adam(fused=True), not adopted (slower here, not bit-identical)
 The replay buffer is filled by a short training run first; each figure is the best of --repeats
 blocks of --updates updates.

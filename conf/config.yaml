@@ -16,7 +16,7 @@ env:
   brownian: true        # translational and rotational Brownian motion on/off
   translational_noise: null  # override brownian for translation only (null = follow brownian)
   rotational_noise: null     # override brownian for rotation only (null = follow brownian)
-  max_steps: ${motor.max_steps}  # episode truncation (SPEC: 100, translator 500); null never truncates
+  max_steps: ${motor.max_steps}  # episode truncation (100, translator 500); null never truncates
   sensor_size: 30       # W of the oriented W x W sensor crop (>= 2)
   device: cpu           # cpu or cuda
   seed: 0               # seeds the env's generator (and everything else in train.py)
@@ -26,7 +26,7 @@ env:
 # Training loop (train.py -> mmtorchrl.agents.trainer): curriculum, evaluation, logging, checkpoints.
 train:
   threads: 1              # torch.set_num_threads (1 is fastest for the mlp and on a shared machine; null = all cores)
-  curriculum:             # SPEC Eq. 8 (sign corrected): D(k) = S_m (T_e + (T_s - T_e) exp(-k / T_d)), k in episodes
+  curriculum:             # the paper's Eq. 8 (sign corrected): D(k) = S_m (T_e + (T_s - T_e) exp(-k / T_d)), k in episodes
     enabled: true         # false: targets at up to S_m T_e from the start
     T_s: 0.1              # initial threshold (Table 1)
     T_e: 1.0              # final threshold (Table 1)

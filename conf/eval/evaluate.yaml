@@ -1,4 +1,4 @@
-# evaluate.py: the paper's evaluation protocols (SPEC 'Evaluation protocols') for any policies.
+# evaluate.py: the paper's evaluation protocols (docs/EVALUATION.md) for any policies.
 # (Its own config root conf/eval/, so that `experiment=` here, a protocol, never meets train.py's conf/experiment/ group.)
 #   python evaluate.py experiment=free_space policies='[baseline@full_control,path/to/ckpt.pt]'
 #   python evaluate.py experiment=all evaluate=tiny          # every protocol on a tiny budget

@@ -1,5 +1,5 @@
-# Motor type (SPEC Eqs. 1-3); see mmtorchrl/physics/motors.py.
+# Motor type (the paper's Eqs. 1-3); see mmtorchrl/physics/motors.py.
 name: full_control
 R: 1.0            # turning radius in a, w_max = v_max / R (full-control default R = 1)
-max_steps: 100   # SPEC maxStep for this motor type
+max_steps: 100   # the paper's maxStep for this motor type
 curriculum_T_d: 1000  # train.curriculum.T_d, in finished episodes: the paper's 5000 scaled down 5x for CPU budgets

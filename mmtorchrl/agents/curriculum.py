@@ -1,4 +1,4 @@
-"""Curriculum of SPEC Eq. 8 (the paper's sign corrected), counted in finished episodes."""
+"""Curriculum of the paper's Eq. 8 with its sign corrected (docs/PHYSICS.md), counted in finished episodes."""
 from __future__ import annotations
 
 import math

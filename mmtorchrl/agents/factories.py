@@ -54,7 +54,7 @@ def make_actor_critic(net: NetConfig, device="cpu"):
 
 
 def make_exploration_policy(cfg, actor, action_spec, device="cpu"):
-    """Actor + per-env OU noise (SPEC Table 1: volatility 0.5, reversion 0.15), reset at is_init,
+    """Actor + per-env OU noise (the paper's Table 1: volatility 0.5, reversion 0.15), reset at is_init,
     its scale annealed linearly from eps_init to eps_end over anneal_frames; actions clipped to the spec."""
     n = cfg.agent.noise
     anneal = int(n.anneal_frames) if n.anneal_frames else int(cfg.collector.total_frames)

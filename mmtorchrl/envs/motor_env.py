@@ -45,7 +45,7 @@ class MotorEnv(EnvBase):
     pose (3: x, y, theta), achieved_goal (2, = pose xy), desired_goal (2, global target xy),
     target (2, target in the motor frame (forward, left), projected onto 30a), sensor
     (1, W, W uint8 oriented crop, zeros in free space), time (1, elapsed tau), step_count (1).
-    Action: (num_envs, action_dim) normalised per SPEC (full_control (w', v'), rotor (w',),
+    Action: (num_envs, action_dim) normalised (docs/PHYSICS.md; full_control (w', v'), rotor (w',),
     translator (v',)). Episodes end on the task's termination or are truncated at max_steps.
     """
 

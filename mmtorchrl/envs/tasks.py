@@ -1,4 +1,4 @@
-"""Tasks and rewards (SPEC 'Tasks and rewards').
+"""Tasks and rewards (docs/PHYSICS.md#tasks-and-rewards).
 
 Everything that depends on the goal is one pure function of (pose, desired goal, time):
 `goal_outcome`. The env calls it after every step and hindsight relabelling calls it on stored

@@ -64,7 +64,7 @@ def check_room(omap: ObstacleMap | None, min_distance: float, field: str) -> Non
 
 
 def world_size(omap: ObstacleMap | None) -> float:
-    """S_m of the curriculum (SPEC Eq. 8): 100a in free space, else the map's larger side."""
+    """S_m of the curriculum (the paper's Eq. 8): 100a in free space, else the map's larger side."""
     return 100.0 if omap is None else float(max(omap.shape))
 
 

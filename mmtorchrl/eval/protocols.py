@@ -1,4 +1,4 @@
-"""Evaluation protocols of SPEC's evaluation table (paper Methods 5.2), for any policy.
+"""Evaluation protocols of the paper's figures (its Methods 5.2; docs/EVALUATION.md), for any policy.
 
 A policy is anything with `policy(td) -> td` writing td["action"] and a `.meta` dict: a trained
 checkpoint or shipped name (`mmtorchrl.load_policy`) or a classical baseline
@@ -28,16 +28,16 @@ from mmtorchrl.eval.stats import arrival_summary, proportion, summary
 from mmtorchrl.physics.motors import ACTION_NAMES, DEFAULT_R, mirror_action
 
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
-CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories (SPEC)
-FIRST_PASSAGE_GOAL = (14.0, 105.0)  # Fig. 5f, both channels (SPEC: square vs cross over the same 100a)
+CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories
+FIRST_PASSAGE_GOAL = (14.0, 105.0)  # Fig. 5f, both channels: square vs cross over the same 100a
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
 # worlds=[cross_channel] alone draws the same noise as the default list): first passage 20 + k,
 # transport 30 + k, the cross channel's own trajectory runs 50 + k. mmtorchrl.controllers.dp_channel's
 # transport check uses the same.
 CHANNEL_SEED_INDEX = {"square_channel": 0, "cross_channel": 1}
 # Seed offsets of the Fig. 4c runs, by the value of lambda (not its position in
-# evaluate.localization.lambdas): SPEC's eight lambdas 10 + their index in this list (so the paper
-# list draws what it always drew), any other lambda 100 + round(1000 lambda).
+# evaluate.localization.lambdas): the paper's eight lambdas 10 + their index in this list (so the
+# paper's list draws the same noise whatever else is listed), any other lambda 100 + round(1000 lambda).
 PAPER_LAMBDAS = (0.0, 0.194, 0.274, 0.434, 0.613, 0.867, 1.171, 1.939)
 
 

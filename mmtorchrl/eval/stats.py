@@ -91,8 +91,8 @@ def arrival_summary(first_arrival, cap: float, **extra) -> dict:
 
 
 def lower_median(x) -> float:
-    """The lower of the two middle values for an even count (torch.median's convention, which the
-    documented medians were computed with), the middle one for an odd count."""
+    """The lower of the two middle values for an even count (torch.median's convention, that of
+    every median in the docs), the middle one for an odd count."""
     a = np.sort(_np(x))
     return float(a[(a.size - 1) // 2])
 

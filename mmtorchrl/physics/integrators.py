@@ -1,4 +1,4 @@
-"""Euler-Maruyama integration of one control step (SPEC: 100 substeps of dt = t_c/100).
+"""Euler-Maruyama integration of one control step (100 substeps of dt = t_c/100).
 
 Per substep k (theta_k is the orientation at the start of the substep):
     r_{k+1}     = r_k + mobility F(r_k) dt + v n(theta_k) dt + sigma_r xi_r

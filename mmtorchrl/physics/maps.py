@@ -1,7 +1,7 @@
-"""Obstacle maps: the paper's square and cross channels (SPEC 'Channels'), user maps from
+"""Obstacle maps: the paper's square and cross channels (docs/PHYSICS.md#worlds), user maps from
 PNG/NPY files, and the precomputed lookups the kernels use.
 
-Convention (SPEC): map[i, j] = 1 is an obstacle pixel centred at (x, y) = (i, j); pixel size 1a;
+Convention: map[i, j] = 1 is an obstacle pixel centred at (x, y) = (i, j); pixel size 1a;
 x runs across a channel (first index), y along it (second index). Outside the map is obstacle,
 except along y in a periodic map, which repeats with period W (its number of columns).
 """
@@ -29,7 +29,7 @@ _CROSS_SHAPE = np.array(
 
 
 def square_channel(periodic: bool = False) -> np.ndarray:
-    """SPEC square channel: 29 px wide, 9x9 squares in three zig-zag lanes, period 32 along y.
+    """The paper's square channel: 29 px wide, 9x9 squares in three zig-zag lanes, period 32 along y.
 
     Finite: 109 px long with 2-px end walls. Periodic: one 32-px period (columns as in the
     finite channel modulo 32), meant to be tiled along y.
@@ -50,7 +50,7 @@ def square_channel(periodic: bool = False) -> np.ndarray:
 
 
 def cross_channel(periodic: bool = False) -> np.ndarray:
-    """SPEC cross channel: 32 px wide, 10x10 concave shapes in three lanes, period 36 along y.
+    """The paper's cross channel: 32 px wide, 10x10 concave shapes in three lanes, period 36 along y.
 
     Finite: 122 px long (4 top shapes) with 2-px end walls. Periodic: one 36-px period.
     """

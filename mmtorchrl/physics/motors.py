@@ -1,4 +1,4 @@
-"""Motor models (SPEC Eqs. 1-3): parameters and the mapping from normalised actions to (w, v).
+"""Motor models (the paper's Eqs. 1-3): parameters and the mapping from normalised actions to (w, v).
 
 Units: lengths in particle radius a, time in tau = 1/D_r, energy in kT.
 """
@@ -26,7 +26,7 @@ DEFAULT_R = {"full_control": 1.0, "rotor": 3.0, "translator": 1.0}
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Physical parameters of one motor type, in reduced units (SPEC 'Units')."""
+    """Physical parameters of one motor type, in reduced units (a, tau = 1/D_r, kT; docs/PHYSICS.md)."""
 
     motor: str = "full_control"
     R: float = 1.0  # turning radius in a; w_max = v_max / R
@@ -77,7 +77,7 @@ class MotorParams:
 
 
 def diffusivity_from_lambda(lam: float, v_max: float = 20.0, t_c: float = 0.1) -> float:
-    """D_t = lambda^2 v_max^2 t_c (SPEC: sweeping lambda sets D_t)."""
+    """D_t = lambda^2 v_max^2 t_c (sweeping lambda sets D_t; lambda = sqrt(D_t t_c) / (v_max t_c))."""
     return lam * lam * v_max * v_max * t_c
 
 

@@ -1,4 +1,4 @@
-"""Obstacle repulsion (SPEC Eq. 7) and the integrator for motors near obstacles.
+"""Obstacle repulsion (the paper's Eq. 7, repulsive) and the integrator for motors near obstacles.
 
 Force on the motor from one obstacle pixel at centre distance r < CUTOFF:
     F = B kappa exp(-kappa (r - 2)) * (r_motor - r_pixel) / r      (repulsive)

@@ -1,4 +1,4 @@
-"""Oriented W x W sensor crop and the local-frame target (SPEC 'Observation').
+"""Oriented W x W sensor crop and the local-frame target (docs/PHYSICS.md#observations).
 
 Crop layout: row i, column j of the image samples the map at
     r_motor + f_i * n(theta) + l_j * m(theta),  f_i = (W-1)/2 - i,  l_j = j - (W-1)/2,

@@ -250,7 +250,7 @@ def test_demonstrations_from_the_dp_controller_with_its_own_table(tmp_path, monk
                       "imitation.dp.spacing: must be at most imitation.dp.half_width"),
                      (["+imitation.demonstrator_params.turn_gain=abc"],
                       "imitation.demonstrator_params.turn_gain: must be a number > 0")):
-        with pytest.raises(ConfigError) as e:  # was a ZeroDivisionError / TypeError inside the demonstrator
+        with pytest.raises(ConfigError) as e:  # not a ZeroDivisionError / TypeError inside the demonstrator
             Trainer(cfg("imitation.frames=64", "imitation.demonstrator=dp", "imitation.bc_weight=1.0", *bad),
                     run_dir=tmp_path / "e").run()
         assert str(e.value).startswith(msg) and "\n" not in str(e.value), str(e.value)

@@ -158,8 +158,8 @@ def test_eval_window_rate_and_window_criterion(tmp_path):
 
 @pytest.mark.slow
 def test_train_threads_hold_after_numba_kernels_ran(tmp_path):
-    # numba's OpenMP layer shares torch's libgomp: launching it used to reset torch to one thread
-    # per core, so two 1-thread trainings on two cores each spun a second thread (~10x slower)
+    # numba's OpenMP layer shares torch's libgomp: launching it can reset torch to one thread per
+    # core, and two 1-thread trainings on two cores would each spin a second thread (~10x slower)
     from mmtorchrl.physics.obstacles import _HAVE_NUMBA
     before = torch.get_num_threads()
     try:
@@ -368,7 +368,7 @@ def test_foreach_soft_update_equals_torchrl_soft_update(agent):
 
 
 def test_default_target_update_moves_targets_by_tau_towards_the_sources():
-    """The paper's beta = agent.tau = 0.01 in the direction SPEC means: after one update every target
+    """The paper's beta = agent.tau = 0.01 in the direction the paper means: after one update every target
     parameter is target + 0.01 (source - target), not 0.99 of the way (torchrl's eps = 1 - tau)."""
     from mmtorchrl.agents.factories import make_actor_critic, make_loss, make_net_config
     from mmtorchrl.envs.factory import make_env

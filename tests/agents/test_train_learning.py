@@ -8,7 +8,7 @@ from mmtorchrl.agents.trainer import train
 
 # CI-sized budget, bounded by frames (not by wall clock): 64 envs, 1280 frames and 40 updates of
 # batch 256 per iteration (the defaults), 38400 frames in all (about 1150 updates); curriculum
-# T_d = 1000 episodes (the default). Seeds 0, 1, 2 reached >= 98% by 25600 frames when this was set.
+# T_d = 1000 episodes (the default). Seeds 0, 1, 2 reach >= 98% by 25600 frames.
 BUDGET = ["collector.total_frames=38400", "collector.frames_per_batch=1280", "collector.updates_per_batch=40",
           "env.num_envs=64", "train.eval.every_frames=0", "train.eval.num_episodes=100",
           "train.logger.backend=none", "train.logger.progress=false", "train.checkpoint.every_frames=0"]
@@ -31,7 +31,7 @@ def test_full_control_free_space_learns_with_her(tmp_path):
 # is not better at this budget: docs/TRAINING.md#her-in-free-space). Same budget as above,
 # evaluated every 6400 frames on targets up to 90a. Over seeds 0-5 (the multirun in
 # docs/TRAINING.md#her-with-far-targets) HER's mean evaluation success over the six evaluations
-# was 0.48-0.68, without HER 0.04-0.34, the per-seed gap 0.20-0.64 (seed 0: 0.57 vs 0.31); HER's
+# is 0.48-0.68, without HER 0.04-0.34, the per-seed gap 0.20-0.64 (seed 0: 0.57 vs 0.31); HER's
 # best evaluation 1.00 in five seeds and 0.89 in one, without HER 0.06-0.70 (seed 0: 1.00 vs 0.58).
 SPARSE = ["train.curriculum.enabled=false", "train.curriculum.T_e=0.9", "env.min_target_distance=60",
           "train.eval.max_distance=90", "train.eval.every_frames=6400"]

@@ -85,7 +85,7 @@ def test_benchmark_bad_config_is_one_error_line_from_main(script, args, line, ca
 
 
 def test_sim_throughput_numpy_yardstick_is_the_reference_loop():
-    """The numpy loop the issue's targets are scaled by integrates the same physics as reference_step."""
+    """The numpy loop the speed targets are scaled by integrates the same physics as reference_step."""
     import numpy as np
 
     from mmtorchrl.physics import reference_step

@@ -171,8 +171,8 @@ def test_far_transport_hands_off_grid_targets_to_the_transport_controller():
     ("spacing", 40.0, "dp.spacing: must be at most dp.half_width"),
 ])
 def test_dp_settings_out_of_range_are_one_line_errors(field, value, message):
-    """Bad DP settings (evaluate's dp.*, imitation.dp.*, the dp command's flags) were a
-    ZeroDivisionError or a TypeError deep in the solve; now one line naming the field."""
+    """Bad DP settings (evaluate's dp.*, imitation.dp.*, the dp command's flags) are one line naming the
+    field, not a ZeroDivisionError or a TypeError deep in the solve."""
     with pytest.raises(ConfigError) as info:
         DPSettings.resolve("navigation", make_motor_params("full_control"), **{field: value})
     assert str(info.value).startswith(message) and "\n" not in str(info.value), str(info.value)
