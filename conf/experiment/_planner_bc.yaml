@@ -1,7 +1,7 @@
 # @package _global_
 # Shared by the channel recipes that clone the geodesic planner (square_full_control, cross_full_control,
 # cross_rotor_R1, cross_rotor_R5; not a recipe itself). Each setting of conf/imitation/planner_bc.yaml was chosen
-# on a validation run (seed 7): docs/RESULTS.md#what-it-took has the runs, the recipes' own comments say what each
+# on a validation run (seed 7): docs/TRAINING.md has the runs, the recipes' own comments say what each
 # one changed.
 defaults:
   - _channel

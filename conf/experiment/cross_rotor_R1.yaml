@@ -10,7 +10,7 @@ defaults:
   - override /agent: td3   # TD3: cross transport 0.770 v_max vs 0.729 with DDPG (docs/RESULTS.md)
 # The planner cloning of _planner_bc: the demonstrations, imitation.label and BC's own buffer, validation cross
 # transport 0.784 vs 0.768 v_max, first passage 7.27 vs 7.46 tau; the 12k pretraining steps, 0.795 vs 0.784 without,
-# the planner 0.804 (docs/RESULTS.md#what-it-took). best.pt: right after the pretraining, at 201k
+# the planner 0.804 (docs/TRAINING.md). best.pt: right after the pretraining, at 201k
 # frames, where both actors are the same (at 375k frames, the online actor, without it).
 motor:
   R: 1.0

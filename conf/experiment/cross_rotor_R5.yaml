@@ -10,7 +10,7 @@ defaults:
 # The planner cloning of _planner_bc: with 100k demonstrations and imitation.bc_weight 5 cross transport 0.621 vs
 # 0.559 v_max without, first passage 13.3 vs 40.5 tau (docs/RESULTS.md#channels-fig-5); 200k and bc_weight 20, with
 # imitation.label, BC's own buffer and the pretraining: validation cross transport 0.646 vs 0.628 v_max, the planner
-# 0.648 (docs/RESULTS.md#what-it-took). best.pt: right after the pretraining, at 201k frames,
+# 0.648 (docs/TRAINING.md). best.pt: right after the pretraining, at 201k frames,
 # where both actors are the same.
 motor:
   R: 5.0

@@ -17,7 +17,7 @@ collector:
 imitation:
   frames: 100000        # first 100k frames by the geodesic planner's descent rule (+ OU noise 0.1), then BC:
                         # cross transport 0.128 vs 0.120 v_max with 50k cone-planner demonstrations, first
-                        # passage 46.9 vs 54.3 tau (docs/RESULTS.md#what-it-took)
+                        # passage 46.9 vs 54.3 tau (docs/TRAINING.md)
   demonstrator_params:
     translator_rule: descent  # the default; explicit, as in the shipped run's config
   label: false          # BC on the demonstrations only

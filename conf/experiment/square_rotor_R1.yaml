@@ -20,4 +20,4 @@ collector:
 ship:
   actor: online
   mirror: true          # mirror-symmetric: square transport 0.757 vs 0.746, first passage 6.65 vs 6.78 tau on a
-                        # validation run (docs/RESULTS.md#what-it-took); in the cross channel no gain (0.769 vs 0.767)
+                        # validation run (docs/TRAINING.md); in the cross channel no gain (0.769 vs 0.767)

@@ -28,9 +28,9 @@ def test_full_control_free_space_learns_with_her(tmp_path):
 # Where hindsight relabelling matters: targets 60-90a away from the start and no curriculum, so a
 # motor exploring with OU noise almost never arrives by chance and the sparse reward really is
 # sparse (with the default curriculum and targets from 1a on, chance arrivals are frequent and HER
-# is not better at this budget: docs/TRAINING.md#her-in-free-space). Same budget as above,
+# is not better at this budget: docs/TRAINING.md). Same budget as above,
 # evaluated every 6400 frames on targets up to 90a. Over seeds 0-5 (the multirun in
-# docs/TRAINING.md#her-with-far-targets) HER's mean evaluation success over the six evaluations
+# docs/TRAINING.md) HER's mean evaluation success over the six evaluations
 # is 0.48-0.68, without HER 0.04-0.34, the per-seed gap 0.20-0.64 (seed 0: 0.57 vs 0.31); HER's
 # best evaluation 1.00 in five seeds and 0.89 in one, without HER 0.06-0.70 (seed 0: 1.00 vs 0.58).
 SPARSE = ["train.curriculum.enabled=false", "train.curriculum.T_e=0.9", "env.min_target_distance=60",
