@@ -134,8 +134,10 @@ def link_problems(root: str, rel: str, text: str) -> list[str]:
     Markdown file, and `docs/....md[#anchor]` references (relative to the repository root) anywhere."""
     here = os.path.dirname(os.path.join(root, rel))
     out = []
+    refs = text
     if rel.endswith(".md"):
         own = os.path.join(root, rel)
+        refs = LINK.sub(_blank, text)  # a link's target is checked once, as a link
         for m in LINK.finditer(without_code(text)):
             target = m.group(2)
             if m.group(1) or re.match(r"[a-z][a-z0-9+.-]*:", target, re.I):
@@ -145,7 +147,7 @@ def link_problems(root: str, rel: str, text: str) -> list[str]:
             why = _target_problem(root, here, target, "link")
             if why:
                 out.append(f"line {_line(text, m.start())}: {why}")
-    for m in DOC_REF.finditer(text):
+    for m in DOC_REF.finditer(refs):
         why = _target_problem(root, root, m.group(1) + (m.group(2) or ""), "reference")
         if why:
             out.append(f"line {_line(text, m.start())}: {why}")
@@ -287,6 +289,10 @@ def repo(tmp_path):
     (tmp_path / "docs" / "B.md").write_text("# B\n## Channels (Fig. 5)\n## Free space (Figs. 2–4)\n")
     (tmp_path / "README.md").write_text("# R\n## Install\n")
     return tmp_path
+
+
+def test_a_broken_link_is_reported_once(repo):
+    assert len(link_problems(str(repo), "README.md", "[docs/GONE.md](docs/GONE.md)")) == 1
 
 
 def test_link_check_passes_good_links(repo):
