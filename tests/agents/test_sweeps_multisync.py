@@ -1,5 +1,5 @@
 """TorchRL's multi-process collector over MotorEnv workers feeds the trainer's hindsight relabeller
-(docs/SCALE.md, 'Very large N'): batches come out as [workers x motors, T]."""
+(docs/BENCHMARKS.md, 'Very large N'): batches come out as [workers x motors, T]."""
 from functools import partial
 from pathlib import Path
 

@@ -30,7 +30,7 @@ def test_gpu_scale_runs_on_cpu(capsys):
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_gpu_scale_sync_audit_on_cuda():
-    """Host round-trips (CUDA syncs): only at the call sites docs/SCALE.md lists (its table "Host round-trips
+    """Host round-trips (CUDA syncs): only at the call sites docs/BENCHMARKS.md lists (its table "Host round-trips
     in the hot loop"), and none of mmtorchrl's own in a free-space env.step."""
     found = _module().sync_section("cuda", 256)
     documented = {"mmtorchrl/physics/obstacles.py", "mmtorchrl/envs/motor_env.py", "mmtorchrl/envs/worlds.py",
