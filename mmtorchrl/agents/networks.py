@@ -1,7 +1,7 @@
 """Actor and critic networks (paper Methods 5.1.2-5.1.3), a small strided conv net (`cnn_small`, the
 channel recipes': 6-12x the paper conv net's updates/s on this CPU), a sensor-free MLP for free space
 and an MLP on the flattened sensor (`mlp_sensor`: 9-24x, but it did not learn the channels); speeds
-from benchmarks/train_throughput.py, docs/TRAINING.md.
+from benchmarks/train_throughput.py, docs/BENCHMARKS.md.
 
 Inputs are read from MotorEnv tensordict keys: "target" (motor frame, scaled by 1/target_range),
 "sensor" (1 x W x W uint8, cnn and mlp_sensor encoders only) and, for the timed task, "time" (scaled by 1/T_c).
