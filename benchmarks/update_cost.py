@@ -8,7 +8,7 @@ Variants (each swaps one piece of the trainer for the slower alternative):
   torchrl SoftUpdate     torchrl's per-parameter soft update loop instead of ForeachSoftUpdate
   per-tensor Adam        torch.optim.Adam(foreach=False) (torch's CPU default) instead of foreach=True
   second actor pass      the preact_l2 penalty on a separate actor forward instead of the loss's own
-  all three (before)     all three alternatives at once: the trainer without any of the savings
+  none of the savings    all three alternatives at once: the trainer without any of the savings
   fused Adam             torch.optim.Adam(fused=True), not adopted (slower here, not bit-identical)
 The replay buffer is filled by a short training run first; each figure is the best of --repeats
 blocks of --updates updates.
@@ -82,7 +82,7 @@ VARIANTS = [
     ("torchrl SoftUpdate", {"soft": True}),
     ("per-tensor Adam", {"adam": {"foreach": False}}),
     ("second actor pass", {"second_pass": True}),
-    ("all three (before)", {"soft": True, "adam": {"foreach": False}, "second_pass": True}),
+    ("none of the savings", {"soft": True, "adam": {"foreach": False}, "second_pass": True}),
     ("fused Adam", {"adam": {"fused": True}}),
 ]
 

@@ -38,7 +38,7 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
                                      "collector.updates_per_batch=2", "collector.warmup_transitions=400",
                                      "agent.mlp_hidden=[32,32]"])
     assert set(out) == {"current trainer", "torchrl SoftUpdate", "per-tensor Adam", "second actor pass",
-                        "all three (before)", "fused Adam"}
+                        "none of the savings", "fused Adam"}
     assert all(v > 0 for v in out.values())
     assert Actor.recording_pre_activation is record
 
