@@ -12,7 +12,8 @@ gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)
 lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
-preact_l2: 0.001       # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
+preact_l2: 0.0         # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
+                       # (free space: 0 lets v' saturate at full speed, transport 0.91 vs 0.86 v_max with 1e-3, docs/TRAINING.md)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)
