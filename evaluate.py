@@ -16,14 +16,16 @@ import hydra
 from omegaconf import DictConfig
 
 from mmtorchrl.cli.common import one_line_errors
-from mmtorchrl.cli.overrides import check_overrides
+from mmtorchrl.cli.overrides import check_evaluate_names, check_overrides
 from mmtorchrl.config_rules import EVALUATE_RULES, check_config
 
 
 @hydra.main(config_path="conf/eval", config_name="evaluate", version_base=None)
 @one_line_errors
 def main(cfg: DictConfig):
-    from mmtorchrl.eval.runner import evaluate  # torch and the package load only once the command line is checked
+    from mmtorchrl.eval.runner import (
+        evaluate,  # torch and the package load only once the command line is checked
+    )
 
     out = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
     summary = evaluate(cfg, out)
@@ -35,4 +37,5 @@ if __name__ == "__main__":
     composed = check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf/eval"), "evaluate")
     if composed is not None:  # bad numbers answered before torch is imported
         one_line_errors(check_config)(composed, EVALUATE_RULES)
+        one_line_errors(check_evaluate_names)(composed)
     main()

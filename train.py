@@ -31,7 +31,9 @@ def launch_overrides() -> list[str]:
 @one_line_errors
 def main(cfg):
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL's INFO lines (storage initialised) tell a user nothing
-    from mmtorchrl.agents.trainer import train  # torch and the package load only once the command line is checked
+    from mmtorchrl.agents.trainer import (
+        train,  # torch and the package load only once the command line is checked
+    )
     from mmtorchrl.eval.run_report import lines, report_run, scalars, sweep_line
 
     reports = []

@@ -8,7 +8,7 @@ from mmtorchrl.envs.factory import register_resolvers
 from mmtorchrl.errors import ConfigError
 
 _EXPORTS = {"make_env": "mmtorchrl.envs.factory", "MotorEnv": "mmtorchrl.envs.motor_env",
-            "load_policy": "mmtorchrl.agents.checkpoint", "list_pretrained": "mmtorchrl.agents.checkpoint"}
+            "load_policy": "mmtorchrl.agents.checkpoint", "list_pretrained": "mmtorchrl.names"}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = ["ConfigError", *_EXPORTS]
 __version__ = "0.1.0"

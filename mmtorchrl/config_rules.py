@@ -145,8 +145,9 @@ def check_value(key: str, value, rule):
     kind, _, null = rule.partition("|")
     if value is None and null == "null":
         return
-    if kind == "device":
-        check_device(key, value)
+    if kind == "device":  # "cpu" needs no torch: the command line's check stays light
+        if value != "cpu":
+            check_device(key, value)
         return
     if kind == "bool":  # `periodic=yes` or `brownian=maybe` arrive as strings, which are all "true"
         if not isinstance(value, (bool, np.bool_)):

@@ -11,7 +11,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "mmtorchrl"
 # lowest first: a module may import its own layer's modules and those of the layers before it
 LAYERS = [
-    ["mmtorchrl.errors", "mmtorchrl._lazy", "mmtorchrl.config_rules"],
+    ["mmtorchrl.errors", "mmtorchrl._lazy", "mmtorchrl.config_rules", "mmtorchrl.names"],
     ["mmtorchrl.physics"],
     ["mmtorchrl.envs"],
     ["mmtorchrl.controllers"],

@@ -19,9 +19,9 @@ from tensordict.nn import TensorDictModule
 
 from mmtorchrl.agents.networks import Actor, NetConfig
 from mmtorchrl.errors import ConfigError
+from mmtorchrl.names import PRETRAINED_DIR, list_pretrained
 
 FORMAT = "mmtorchrl-checkpoint-1"
-PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
 
 # numpy arrays, as older checkpoints stored numpy's generator state: rebuilt by the restricted unpickler
 # from data only (an object array's items go through the same restricted unpickler)
@@ -256,11 +256,6 @@ class Policy(TensorDictModule):
                               f"env actions have size {old.shape[-1]}")
         with torch.no_grad():
             return super().forward(tensordict, *args, **kwargs)
-
-
-def list_pretrained() -> list:
-    """Names of the policies shipped in mmtorchrl/pretrained/ (load them with load_policy(name))."""
-    return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
 
 
 def load_policy(path_or_name, device="cpu", env=None, actor: str = "online") -> Policy:

@@ -49,8 +49,9 @@ class DemoActor(TensorDictModuleBase):
 def make_demonstrator(cfg, env) -> DemoActor:
     """The classical baseline named by imitation.demonstrator (a kind of mmtorchrl.controllers.baselines) as a
     DemoActor. Build it once per run: `dp` solves its table here (seconds)."""
-    from mmtorchrl.controllers.baselines import BASELINE_KINDS, make_baseline
+    from mmtorchrl.controllers.baselines import make_baseline
     from mmtorchrl.controllers.params import BaselineParams
+    from mmtorchrl.names import BASELINE_KINDS
 
     im = cfg.imitation
     keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])

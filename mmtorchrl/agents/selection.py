@@ -12,7 +12,11 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from mmtorchrl.agents.checkpoint import target_actor_weights
 from mmtorchrl.envs.factory import make_env
 from mmtorchrl.envs.rollout import rollout, start_state, steps_for
-from mmtorchrl.envs.worlds import check_room, min_distance_or_threshold, sample_start_goal
+from mmtorchrl.envs.worlds import (
+    check_room,
+    min_distance_or_threshold,
+    sample_start_goal,
+)
 from mmtorchrl.errors import ConfigError
 from mmtorchrl.physics.motors import ACTION_NAMES
 

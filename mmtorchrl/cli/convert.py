@@ -21,7 +21,12 @@ def convert(src, dest=None) -> Path:
     import numpy as np
     import torch
 
-    from mmtorchrl.agents.checkpoint import FORMAT, _resolve, load_checkpoint, save_checkpoint
+    from mmtorchrl.agents.checkpoint import (
+        FORMAT,
+        _resolve,
+        load_checkpoint,
+        save_checkpoint,
+    )
 
     src = _resolve(src)
     try:

@@ -24,7 +24,11 @@ def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = 
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import ConfigCompositionException, HydraException, OverrideParseException
+    from hydra.errors import (
+        ConfigCompositionException,
+        HydraException,
+        OverrideParseException,
+    )
     from omegaconf import OmegaConf
 
     def fail(msg):
@@ -224,3 +228,18 @@ def resume_argv(argv: list[str]) -> list[str]:
     if run_dir is not None and ("hydra.run.dir", None) not in mine:
         merged += [f"hydra.run.dir={run_dir}", "hydra.output_subdir=null"]
     return flags + merged
+
+
+def check_evaluate_names(composed) -> None:
+    """evaluate.py's protocol names and policy specs (names.experiment_names, names.check_policy_spec),
+    checked before torch is imported; what a policy file holds is checked when it loads."""
+    from omegaconf import OmegaConf
+
+    from mmtorchrl.names import check_policy_spec, experiment_names
+
+    experiment = composed.get("experiment")
+    experiment_names(OmegaConf.to_container(experiment) if OmegaConf.is_config(experiment) else experiment)
+    policies = composed.get("policies")
+    if OmegaConf.is_list(policies):
+        for spec in policies:
+            check_policy_spec(spec)

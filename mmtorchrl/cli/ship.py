@@ -19,8 +19,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from mmtorchrl.agents.checkpoint import ACTORS, PRETRAINED_DIR, export_policy, load_checkpoint
+from mmtorchrl.agents.checkpoint import ACTORS, export_policy, load_checkpoint
 from mmtorchrl.errors import ConfigError
+from mmtorchrl.names import PRETRAINED_DIR
 
 
 def main(argv=None) -> int:

@@ -40,9 +40,8 @@ from mmtorchrl.controllers.steering import (
     to_motor_frame,
 )
 from mmtorchrl.errors import ConfigError, shown
-from mmtorchrl.physics.motors import MOTOR_TYPES
+from mmtorchrl.names import BASELINE_KINDS, MOTOR_TYPES, parse_baseline
 
-BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
 DESCENT_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)  # v' the descent rule tries
 
 
@@ -143,27 +142,6 @@ class BaselinePolicy(torch.nn.Module):
         around = tang + k[:, None] * rad
         aim = torch.where((d < r_in)[:, None], away, around)
         return torch.where(go[:, None], local, aim)
-
-
-def parse_baseline(spec: str):
-    """'baseline[:kind][@motor[_R<r>]]' -> (kind, motor or None, R or None)."""
-    if not isinstance(spec, str) or not spec.startswith("baseline"):
-        raise ConfigError(f"policy: {shown(spec)} is not a baseline name (baseline[:kind][@motor[_R<r>]])")
-    rest = spec[len("baseline"):]
-    motor = R = None
-    if "@" in rest:
-        rest, m = rest.split("@", 1)
-        if "_R" in m and m.rsplit("_R", 1)[1].replace(".", "", 1).isdigit():
-            m, r = m.rsplit("_R", 1)
-            R = float(r)
-        motor = m
-        if motor not in MOTOR_TYPES:
-            raise ConfigError(f"policy {shown(spec)}: unknown motor {shown(motor)}; allowed: {', '.join(MOTOR_TYPES)}")
-    kind = rest[1:] if rest.startswith(":") else ("auto" if rest == "" else None)
-    if kind not in BASELINE_KINDS:
-        raise ConfigError(f"policy {shown(spec)}: unknown baseline kind; write baseline[:kind][@motor[_R<r>]] "
-                          f"with kind in {', '.join(BASELINE_KINDS)}")
-    return kind, motor, R
 
 
 def make_baseline(env, kind: str = "auto", dp_settings=None, **params):

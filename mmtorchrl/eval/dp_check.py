@@ -6,7 +6,12 @@ import math
 import torch
 
 from mmtorchrl.controllers.dp import DPSettings, TransportDP
-from mmtorchrl.controllers.dp_channel import CHANNEL_DP_WORLDS, ChannelDPPolicy, ChannelDPSettings, ChannelTransportDP
+from mmtorchrl.controllers.dp_channel import (
+    CHANNEL_DP_WORLDS,
+    ChannelDPPolicy,
+    ChannelDPSettings,
+    ChannelTransportDP,
+)
 from mmtorchrl.errors import ConfigError
 
 

@@ -19,15 +19,15 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from mmtorchrl.config_rules import check_given
-from mmtorchrl.controllers.baselines import make_baseline, parse_baseline
+from mmtorchrl.controllers.baselines import make_baseline
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.eval import figures
 from mmtorchrl.eval.stats import arrival_summary, proportion, summary
+from mmtorchrl.names import EXPERIMENTS, experiment_names, parse_baseline
 from mmtorchrl.physics.motors import ACTION_NAMES, DEFAULT_R, mirror_action
 
-EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
 CHANNEL_GOALS = {"square_channel": (14.0, 105.0), "cross_channel": (14.0, 115.0)}  # Fig. 5a-d trajectories
 FIRST_PASSAGE_GOAL = (14.0, 105.0)  # Fig. 5f, both channels: square vs cross over the same 100a
 # Seed offsets of the channel runs, by world name (not by position in evaluate.channels.worlds, so
@@ -498,20 +498,6 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
 
 PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_space=free_space,
                  localization=localization, channels=channels, timed_arrival=timed_arrival)
-
-
-def experiment_names(experiment) -> list:
-    """The protocols of `experiment`: "all", one name or a non-empty list of names."""
-    names = list(EXPERIMENTS) if experiment == "all" else (
-        [experiment] if isinstance(experiment, str) else list(experiment) if isinstance(experiment, (list, tuple))
-        else None)
-    if not names:
-        raise ConfigError(f"experiment: must be all, a protocol or a non-empty list of them, got {shown(experiment)}; "
-                          f"allowed: all, {', '.join(EXPERIMENTS)}")
-    for nme in names:
-        if not isinstance(nme, str) or nme not in PROTOCOLS:
-            raise ConfigError(f"experiment: unknown {shown(nme)}; allowed: all, {', '.join(EXPERIMENTS)}")
-    return names
 
 
 def run_experiment(name: str, entries, cfg, st: Settings, out: str, writer=None) -> dict:

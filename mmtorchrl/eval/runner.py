@@ -11,7 +11,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from mmtorchrl.config_rules import EVALUATE_RULES, check_config
 from mmtorchrl.controllers.params import BaselineParams
-from mmtorchrl.eval.protocols import Settings, experiment_names, resolve_policies, run_experiment
+from mmtorchrl.eval.protocols import Settings, resolve_policies, run_experiment
+from mmtorchrl.names import experiment_names
 
 
 def _clean(x):

@@ -10,8 +10,8 @@ from dataclasses import dataclass, replace
 import torch
 
 from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.names import MOTOR_TYPES
 
-MOTOR_TYPES = ("full_control", "rotor", "translator")
 ACTION_DIMS = {"full_control": 2, "rotor": 1, "translator": 1}
 ACTION_NAMES = {"full_control": ("w'", "v'"), "rotor": ("w'",), "translator": ("v'",)}  # the components, in order
 # Normalised action bounds per motor: full_control (w', v'), rotor (w',), translator (v',).

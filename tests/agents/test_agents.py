@@ -8,6 +8,7 @@ from torch import nn
 
 import mmtorchrl
 from mmtorchrl import ConfigError
+from mmtorchrl import names
 from mmtorchrl.agents import Actor, Critic, DistanceCurriculum, NetConfig, load_policy, save_checkpoint
 from mmtorchrl.agents.factories import make_actor_critic
 from mmtorchrl.envs import MotorEnv
@@ -180,8 +181,9 @@ def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monke
     torch.testing.assert_close(load_policy(dest)(td.clone())["action"], load_policy(src)(td.clone())["action"])
     monkeypatch.setattr(ship, "PRETRAINED_DIR", tmp_path / "pretrained")
     monkeypatch.setattr(ckmod, "PRETRAINED_DIR", tmp_path / "pretrained")
+    monkeypatch.setattr(names, "PRETRAINED_DIR", tmp_path / "pretrained")
     assert ship.main([str(src), "my_policy"]) == 0
-    assert ckmod.list_pretrained() == ["my_policy"]
+    assert names.list_pretrained() == ["my_policy"]
     assert load_policy("my_policy").meta["motor"] == "full_control"
     assert ship.main([str(src), "bad name!"]) == 2
     before = (tmp_path / "pretrained" / "my_policy.pt").read_bytes()
@@ -222,6 +224,7 @@ def test_export_target_actor_and_mirror(tmp_path, monkeypatch):
         ref_mirror = 0.5 * (ref_target + mirror_action("rotor", target(m_target)))
     monkeypatch.setattr(ship, "PRETRAINED_DIR", tmp_path / "pretrained")
     monkeypatch.setattr(ckmod, "PRETRAINED_DIR", tmp_path / "pretrained")
+    monkeypatch.setattr(names, "PRETRAINED_DIR", tmp_path / "pretrained")
     exported = {}
     for name, args in [("on", []), ("tg", ["--actor", "target"]), ("tgm", ["--actor", "target", "--mirror"])]:
         assert ship.main([str(src), name, *args]) == 0

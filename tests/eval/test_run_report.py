@@ -12,7 +12,14 @@ import mmtorchrl
 from mmtorchrl.agents.checkpoint import load_checkpoint, target_actor_weights
 from mmtorchrl.cli.sweep import table
 from mmtorchrl.errors import ConfigError
-from mmtorchrl.eval.run_report import ReportSizes, figure_lines, lines, measure, report_run, scalars
+from mmtorchrl.eval.run_report import (
+    ReportSizes,
+    figure_lines,
+    lines,
+    measure,
+    report_run,
+    scalars,
+)
 from mmtorchrl.eval.stats import median_ci
 
 SMALL = ReportSizes(transport_runs=8, transport_tau=5.0, arrival_runs=16, arrival_tau=3.0, channel_runs=4,

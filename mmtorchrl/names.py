@@ -1,0 +1,64 @@
+"""The names a command line may give (motor types, baseline kinds, evaluation protocols) and the
+parsing of a policy spec: light enough for train.py's and evaluate.py's checks, which run before
+torch is imported. The modules that implement them import their names from here."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from mmtorchrl.errors import ConfigError, shown
+
+MOTOR_TYPES = ("full_control", "rotor", "translator")
+BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
+EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"  # the shipped policies, <name>.pt
+
+
+def parse_baseline(spec: str):
+    """'baseline[:kind][@motor[_R<r>]]' -> (kind, motor or None, R or None)."""
+    if not isinstance(spec, str) or not spec.startswith("baseline"):
+        raise ConfigError(f"policy: {shown(spec)} is not a baseline name (baseline[:kind][@motor[_R<r>]])")
+    rest = spec[len("baseline"):]
+    motor = R = None
+    if "@" in rest:
+        rest, m = rest.split("@", 1)
+        if "_R" in m and m.rsplit("_R", 1)[1].replace(".", "", 1).isdigit():
+            m, r = m.rsplit("_R", 1)
+            R = float(r)
+        motor = m
+        if motor not in MOTOR_TYPES:
+            raise ConfigError(f"policy {shown(spec)}: unknown motor {shown(motor)}; allowed: {', '.join(MOTOR_TYPES)}")
+    kind = rest[1:] if rest.startswith(":") else ("auto" if rest == "" else None)
+    if kind not in BASELINE_KINDS:
+        raise ConfigError(f"policy {shown(spec)}: unknown baseline kind; write baseline[:kind][@motor[_R<r>]] "
+                          f"with kind in {', '.join(BASELINE_KINDS)}")
+    return kind, motor, R
+
+
+def list_pretrained() -> list:
+    """Names of the policies shipped in mmtorchrl/pretrained/ (load them with load_policy(name))."""
+    return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
+
+
+def check_policy_spec(spec) -> None:
+    """A policy spec names a baseline (`parse_baseline`), an existing file or run dir, or a shipped policy;
+    anything else is a one-line ConfigError (what the file holds is checked when it is loaded)."""
+    spec = str(spec)
+    if spec.startswith("baseline"):
+        parse_baseline(spec)
+    elif not Path(spec).exists() and spec not in list_pretrained():
+        raise ConfigError(f"policies: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
+                          f"({', '.join(list_pretrained()) or 'none shipped'}) nor baseline[:kind][@motor[_R<r>]]")
+
+
+def experiment_names(experiment) -> list:
+    """The protocols of `experiment`: "all", one name or a non-empty list of names."""
+    names = list(EXPERIMENTS) if experiment == "all" else (
+        [experiment] if isinstance(experiment, str) else list(experiment) if isinstance(experiment, (list, tuple))
+        else None)
+    if not names:
+        raise ConfigError(f"experiment: must be all, a protocol or a non-empty list of them, got {shown(experiment)}; "
+                          f"allowed: all, {', '.join(EXPERIMENTS)}")
+    for nme in names:
+        if not isinstance(nme, str) or nme not in EXPERIMENTS:
+            raise ConfigError(f"experiment: unknown {shown(nme)}; allowed: all, {', '.join(EXPERIMENTS)}")
+    return names
