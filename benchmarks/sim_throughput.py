@@ -2,6 +2,7 @@
 
     python benchmarks/sim_throughput.py [--sizes 1 64 1024 16384] [--seconds 1.0] [--device cpu]
     python benchmarks/sim_throughput.py --breakdown [--sizes 1024]   # where one MotorEnv.step goes
+    python benchmarks/sim_throughput.py --maps 8 --worlds            # only the per-motor-map block
 
 For each N, in free space and in the square channel (sensor crop included), it times one
 MotorEnv.step (physics + sensor + reward) and, in the same run, a naive reference: the
@@ -9,6 +10,11 @@ per-substep torch Euler-Maruyama loop (channel: Eq. 7 force, hard-core projectio
 sensor gather for every motor at every substep, no short-cuts). "kernels" is the same physics +
 sensor + reward work called directly, without TorchRL's EnvBase.step bookkeeping. Figures are
 motor control-steps/s and the ratios to the reference.
+
+Per-motor maps (--maps K, default 8; 0 skips): the same figures for a generated world (world=random,
+its default settings) with one map for all motors and with K maps, motor i in map i % K, each with its
+own reference in the same run (the reference reads each motor's own map too), and the ratio of the
+K-map MotorEnv.step rate to the one-map rate.
 
 When N = 1024 is measured, a numpy per-substep free-space loop (issue 2's own yardstick: "a numpy
 per-substep loop does about 150 k") is timed in the same run too, and issue 2's targets are
@@ -44,10 +50,11 @@ def timed(fn, seconds: float, min_reps: int = 2) -> float:
     return (time.perf_counter() - t0) / reps
 
 
-def driven_env(world: str, n: int, device: str):
+def driven_env(world: str, n: int, device: str, world_options: dict | None = None):
     """Full-control env of n motors after reset, with a fixed random turn and full speed as the
     action; also the generator that drew it (the reference draws its noise from it)."""
-    env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0)
+    env = MotorEnv(motor="full_control", world=world, num_envs=n, max_steps=None, device=device, seed=0,
+                   world_options=world_options)
     td = env.reset()
     g = torch.Generator(device=device).manual_seed(1)
     td["action"] = torch.stack([torch.rand(n, generator=g, device=device) * 2 - 1,
@@ -55,8 +62,8 @@ def driven_env(world: str, n: int, device: str):
     return env, td, g
 
 
-def bench(world: str, n: int, seconds: float, device: str):
-    env, td, g = driven_env(world, n, device)
+def bench(world: str, n: int, seconds: float, device: str, world_options: dict | None = None):
+    env, td, g = driven_env(world, n, device, world_options)
     state = {"td": td}
 
     def ours():
@@ -75,7 +82,7 @@ def bench(world: str, n: int, seconds: float, device: str):
     t_kernel = timed(kernels, seconds / 2)
     if device == "cuda":
         torch.cuda.synchronize()
-    p, omap = env.params, env.prepared_map
+    p, omap, index = env.params, env.prepared_map, env.map_index
     w, v = action_to_controls("full_control", td["action"], p.v_max, p.w_max)
     ref_state = {"pose": td["pose"].clone()}
 
@@ -84,8 +91,8 @@ def bench(world: str, n: int, seconds: float, device: str):
         if omap is None:
             ref_state["pose"] = reference_step(ref_state["pose"], w, v, p, noise)
         else:
-            ref_state["pose"] = obstacle_substeps_torch(ref_state["pose"], w, v, p, noise, omap)
-            sensor_crop(omap, ref_state["pose"], env.sensor_size, backend="torch")
+            ref_state["pose"] = obstacle_substeps_torch(ref_state["pose"], w, v, p, noise, omap, index=index)
+            sensor_crop(omap, ref_state["pose"], env.sensor_size, backend="torch", index=index)
 
     t_ref = timed(reference, seconds / 2, min_reps=1)
     return n / t_ours, n / t_kernel, n / t_ref
@@ -173,22 +180,43 @@ def breakdown(world: str, n: int, seconds: float, device: str):
     return dict(rows)
 
 
+HEADER = (f"{'world':<15}{'N':>7}{'MotorEnv.step/s':>17}{'kernels/s':>12}{'reference/s':>13}"
+          f"{'env/ref':>9}{'kern/ref':>9}")
+
+
+def bench_maps(k: int, sizes, seconds: float, device: str):
+    """Rows (label, N, MotorEnv.step/s, kernels/s, reference/s) for world=random with one map and with
+    k maps (motor i in map i % k), printed with the k-map/one-map ratio of MotorEnv.step."""
+    print(f"per-motor maps: world=random (default settings), one map vs world.maps={k}\n{HEADER}")
+    rows = []
+    for n in sizes:
+        one = bench("random", n, seconds, device)
+        many = bench("random", n, seconds, device, {"maps": k})
+        for label, (ours, kern, ref) in (("random", one), (f"random:{k}", many)):
+            rows.append((label, n, ours, kern, ref))
+            print(f"{label:<15}{n:>7}{ours:>17,.0f}{kern:>12,.0f}{ref:>13,.0f}{ours / ref:>8.1f}x{kern / ref:>8.1f}x")
+        print(f"{'':<15}{n:>7}  {k} maps / one map, MotorEnv.step: {many[0] / one[0]:.2f}x", flush=True)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=checked("int>=1"), nargs="+", default=None, help="default 1 64 1024 16384 (--breakdown: 1024)")
-    ap.add_argument("--worlds", nargs="+", default=["free_space", "square_channel"],
+    ap.add_argument("--worlds", nargs="*", default=["free_space", "square_channel"],
                     help="worlds to time (free_space, square_channel, cross_channel or a map file)")
     ap.add_argument("--seconds", type=checked(">0"), default=1.0, help="timing budget per measurement")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--breakdown", action="store_true", help="time the parts of one step instead (default N 1024)")
+    ap.add_argument("--maps", type=checked("int>=0"), default=8,
+                    help="also time world=random with one map and with this many per-motor maps (0: skip)")
     args = ap.parse_args(argv)
     set_num_threads(torch.get_num_threads())  # numba's channel kernels on as many threads as torch, as printed
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, device {args.device}")
     if args.breakdown:
         return [breakdown(w, n, args.seconds, args.device) for w in args.worlds for n in (args.sizes or [1024])]
-    print(f"{'world':<15}{'N':>7}{'MotorEnv.step/s':>17}{'kernels/s':>12}{'reference/s':>13}"
-          f"{'env/ref':>9}{'kern/ref':>9}")
     rows = []
+    if args.worlds:
+        print(HEADER)
     for world in args.worlds:
         for n in args.sizes or [1, 64, 1024, 16384]:
             ours, kern, ref = bench(world, n, args.seconds, args.device)
@@ -197,6 +225,8 @@ def main(argv=None):
                   flush=True)
     if any(r[1] == 1024 for r in rows):
         print_targets(rows, numpy_reference(1024, args.seconds))
+    if args.maps:
+        bench_maps(args.maps, args.sizes or [1, 64, 1024, 16384], args.seconds, args.device)
     return rows
 
 

@@ -1,5 +1,6 @@
 # A generated map (mmtorchrl/physics/generators.py): seeded, with a free path across it.
 #   python train.py world=random world.family=maze world.corridor=6 world.seed=3
+#   python train.py world=random world.maps=8     # eight maps, each motor in its own: many worlds per batch
 name: random
 periodic: false
 family: obstacles   # obstacles (discs and rectangles) | porous (overlapping disc grains) | maze | channel (with obstacles)
@@ -11,3 +12,4 @@ size_max: 4.0       # largest, a
 corridor: 6.0       # maze: corridor width, a (>= 4: a motor is 2a wide)
 channel_width: 20.0 # channel: width across the channel, a
 seed: 0             # the map (same seed, same map on every machine)
+maps: 1             # K maps of seeds seed .. seed + K - 1 in one batch, motor i in map i % K (1: one map for all)

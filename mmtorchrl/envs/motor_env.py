@@ -22,7 +22,7 @@ from mmtorchrl.envs.worlds import (
 )
 from mmtorchrl.errors import ConfigError
 from mmtorchrl.physics.integrators import free_space_step
-from mmtorchrl.physics.maps import ObstacleMap
+from mmtorchrl.physics.maps import MapStack, ObstacleMap
 from mmtorchrl.physics.motors import (
     ACTION_DIMS,
     ACTION_HIGH,
@@ -47,6 +47,8 @@ class MotorEnv(EnvBase):
     (1, W, W uint8 oriented crop, zeros in free space), time (1, elapsed tau), step_count (1).
     Action: (num_envs, action_dim) normalised per SPEC (full_control (w', v'), rotor (w',),
     translator (v',)). Episodes end on the task's termination or are truncated at max_steps.
+    With a MapStack world (world=random, world_options maps = K > 1) motor i lives in map i % K
+    (`map_index`): its pose, goal and sensor are in that map's frame.
     """
 
     _supports_set_state = True
@@ -100,7 +102,8 @@ class MotorEnv(EnvBase):
         self.max_steps = max_steps
         self.sensor_size = sensor_size
         self.backend = backend
-        self._omap: ObstacleMap | None = make_obstacle_map(world, periodic, sensor_size, device, world_options)
+        self._omap: ObstacleMap | MapStack | None = make_obstacle_map(world, periodic, sensor_size, device, world_options)
+        self.map_index = self._omap.map_of(num_envs, device) if isinstance(self._omap, MapStack) else None
         self.world_options = dict(world_options or {})
         self.periodic = periodic
         self.world_size = world_size(self._omap)
@@ -113,11 +116,11 @@ class MotorEnv(EnvBase):
     # ---- public helpers --------------------------------------------------------------------
     @property
     def obstacle_map(self) -> torch.Tensor | None:
-        """(H, W) uint8 map (1 = obstacle), or None in free space."""
+        """(H, W) uint8 map (1 = obstacle), (K, H, W) for a MapStack, or None in free space."""
         return None if self._omap is None else self._omap.grid
 
     @property
-    def prepared_map(self) -> ObstacleMap | None:
+    def prepared_map(self) -> ObstacleMap | MapStack | None:
         return self._omap
 
     @property
@@ -163,13 +166,14 @@ class MotorEnv(EnvBase):
         if self._omap is None:
             return torch.zeros(pose.shape[0], 1, self.sensor_size, self.sensor_size, dtype=torch.uint8,
                                device=pose.device)
-        return sensor_crop(self._omap, pose, self.sensor_size, backend=self.backend)
+        return sensor_crop(self._omap, pose, self.sensor_size, backend=self.backend, index=self.map_index)
 
     def physics_step(self, pose: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         w, v = action_to_controls(self.motor, action, self.params.v_max, self.params.w_max)
         if self._omap is None:
             return free_space_step(pose, w, v, self.params, generator=self.rng)
-        return channel_step(pose, w, v, self.params, self._omap, generator=self.rng, backend=self.backend)
+        return channel_step(pose, w, v, self.params, self._omap, generator=self.rng, backend=self.backend,
+                            index=self.map_index)
 
     # ---- EnvBase ---------------------------------------------------------------------------
     def _make_specs(self):
@@ -216,7 +220,7 @@ class MotorEnv(EnvBase):
         goal = torch.zeros(n, 2, device=dev)
         if idx.numel():
             p, g = sample_start_goal(idx.numel(), self._omap, self._max_target_distance, self._min_target_distance,
-                                     self.rng, dev)
+                                     self.rng, dev, index=None if self.map_index is None else self.map_index[idx])
             pose[idx], goal[idx] = p, g
         if tensordict is not None and (set_state or mask is None):
             # reset(TensorDict(pose=..., desired_goal=...)) starts those episodes (either key optional);
@@ -236,7 +240,7 @@ class MotorEnv(EnvBase):
             if self._omap is not None:
                 from mmtorchrl.physics.obstacles import is_valid_position
 
-                bad = ~is_valid_position(self._omap, pose[:, :2])
+                bad = ~is_valid_position(self._omap, pose[:, :2], self.map_index)
                 if bad.any():
                     i = int(torch.nonzero(bad)[0])
                     raise ConfigError(f"reset: given pose {pose[i].tolist()} (env {i}) lies inside an obstacle "

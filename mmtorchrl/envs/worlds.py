@@ -1,21 +1,32 @@
 """Worlds: free space, the paper's channels, or a map file; and start/target sampling."""
 from __future__ import annotations
 
+import dataclasses
 import math
-import warnings
 
 import torch
 
-from mmtorchrl.config_rules import is_number
+from mmtorchrl.config_rules import check_value, is_number
 from mmtorchrl.envs.world_names import WORLDS, is_map_path
 from mmtorchrl.errors import ConfigError, shown
-from mmtorchrl.physics.generators import MapSettings, generate_map
-from mmtorchrl.physics.maps import CONTACT, ObstacleMap, cross_channel, load_map, prepare_map, square_channel
+from mmtorchrl.physics.generators import MapSettings, generate_prepared, prepared
+from mmtorchrl.physics.maps import (
+    CONTACT,
+    MapStack,
+    ObstacleMap,
+    cross_channel,
+    load_map,
+    prepare_map,
+    square_channel,
+)
+
 
 def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30, device="cpu",
-                      options: dict | None = None) -> ObstacleMap | None:
+                      options: dict | None = None) -> ObstacleMap | MapStack | None:
     """None for free space, else a prepared ObstacleMap. `options`: the settings of a generated
-    world (world="random": mmtorchrl.physics.generators.MapSettings fields); other worlds take none."""
+    world (world="random": mmtorchrl.physics.generators.MapSettings fields, and `maps`: K > 1 gives
+    a MapStack of the K maps of seeds seed .. seed + K - 1, motor i in map i % K); other worlds take
+    none."""
     if options and world != "random":
         raise ConfigError(f"world: {shown(world)} takes no settings (got {', '.join(sorted(options))}); only "
                           f"world=random is generated from them")
@@ -28,10 +39,17 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
     elif world == "cross_channel":
         grid = cross_channel(periodic)
     elif world == "random":
-        grid = generate_map(MapSettings.from_options(options))
-        with warnings.catch_warnings():  # unreachable pores are part of a generated medium, not a mistake
-            warnings.filterwarnings("ignore", message="world: the map's free space is split")
-            return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
+        options = dict(options or {})
+        count = options.pop("maps", 1)
+        check_value("world.maps", count, "int>=1")
+        settings = MapSettings.from_options(options)
+        maps = []
+        for k in range(int(count)):
+            grid, omap = generate_prepared(dataclasses.replace(settings, seed=settings.seed + k))
+            if (periodic, sensor_size) != (False, 30):  # not the generator's own preparation
+                omap = prepared(grid, periodic=periodic, sensor_size=sensor_size)
+            maps.append(omap.to(device))
+        return maps[0] if len(maps) == 1 else MapStack.from_maps(maps)
     elif is_map_path(world):
         grid = load_map(world)
     else:
@@ -50,26 +68,29 @@ def min_distance_or_threshold(field: str, value, threshold: float) -> float:
     return float(value)
 
 
-def check_room(omap: ObstacleMap | None, min_distance: float, field: str) -> None:
+def check_room(omap: ObstacleMap | MapStack | None, min_distance: float, field: str) -> None:
     """A one-line ConfigError when the region starts and targets are drawn in (the largest where a motor
     fits) cannot hold a start and a target `min_distance` apart: its episodes would begin at the target.
-    A periodic map's region may run on along y: not checked."""
+    In a MapStack, every map's. A periodic map's region may run on along y: not checked."""
     if omap is None or omap.periodic:
         return
-    span, _ = omap.span(region=1)
-    if span < min_distance:
-        raise ConfigError(f"world: the map's free space (its largest region where a motor fits) spans {span:.2f}a, "
-                          f"less than {field} = {min_distance:g}a, the smallest start-target distance; allowed: a "
-                          f"map with more room or a smaller {field}")
+    maps = omap.maps if isinstance(omap, MapStack) else (omap,)
+    for k, one in enumerate(maps):
+        span, _ = one.span(region=1)
+        if span < min_distance:
+            which = "the map's" if len(maps) == 1 else f"map {k}'s (of world.maps = {len(maps)})"
+            raise ConfigError(f"world: {which} free space (its largest region where a motor fits) spans {span:.2f}a, "
+                              f"less than {field} = {min_distance:g}a, the smallest start-target distance; allowed: "
+                              f"a map with more room or a smaller {field}")
 
 
-def world_size(omap: ObstacleMap | None) -> float:
+def world_size(omap: ObstacleMap | MapStack | None) -> float:
     """S_m of the curriculum (SPEC Eq. 8): 100a in free space, else the map's larger side."""
     return 100.0 if omap is None else float(max(omap.shape))
 
 
-def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min_distance: float,
-                      generator: torch.Generator, device, tries: int = 32):
+def sample_start_goal(n: int, omap: ObstacleMap | MapStack | None, max_distance: float, min_distance: float,
+                      generator: torch.Generator, device, tries: int = 32, index: torch.Tensor | None = None):
     """Start poses (n, 3) and goals (n, 2) in free space, goals at distance in
     [min_distance, max(max_distance, min_distance)] from the start (uniform in distance and
     direction). In a map, starts are uniform over the points where a motor fits in its largest
@@ -77,7 +98,8 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
     goals are rejection-sampled there (a motor whose `tries` candidates all miss gets a random
     valid goal; one that lands closer than min_distance, the farther end of the region's span, and
     where that is closer too, the start moves to the other end: `check_room` keeps the span >=
-    min_distance)."""
+    min_distance). In a MapStack, motor m's start and goal lie in its map index[m] (default: m % K,
+    `MapStack.map_of`), in that map's frame, by the same rules."""
     f = dict(device=device, generator=generator)
     theta = (torch.rand(n, **f) * 2 - 1) * math.pi
     hi = max(float(max_distance), float(min_distance))
@@ -91,25 +113,39 @@ def sample_start_goal(n: int, omap: ObstacleMap | None, max_distance: float, min
         start = torch.zeros(n, 2, device=device)
         goal = start + offsets((n,))
         return torch.cat([start, theta[:, None]], -1), goal
-    pts = omap.free_points(CONTACT, region=1)
+    stack = isinstance(omap, MapStack)
+    if stack:
+        index = omap.map_of(n, device) if index is None else index
+        pts, begin, count = omap.free_point_table(CONTACT, region=1)
+    else:
+        pts, index = omap.free_points(CONTACT, region=1), None  # one map: every motor's
     cell = 1.0 / omap.res
-    def random_valid(k):
-        idx = torch.randint(len(pts), (k,), **f)
+
+    def random_valid(rows):  # a uniform start point for each motor of `rows` (k,)
+        k = len(rows)
+        if stack:
+            m = index[rows]
+            idx = begin[m] + torch.minimum((torch.rand(k, **f) * count[m]).long(), count[m] - 1)
+        else:
+            idx = torch.randint(len(pts), (k,), **f)
         return pts[idx] + (torch.rand(k, 2, **f) - 0.5) * cell
-    start = random_valid(n)
+
+    start = random_valid(torch.arange(n, device=device))
     cand = start[:, None, :] + offsets((n, tries))
-    ok = (omap.clearance_at(cand) >= CONTACT) & (omap.region_at(cand) == 1)
+    ok = (omap.clearance_at(cand, index) >= CONTACT) & (omap.region_at(cand, index) == 1)
     first = torch.argmax(ok.to(torch.int8), dim=1)
     goal = cand[torch.arange(n, device=device), first]
-    miss = ~ok.any(dim=1)
-    if miss.any():
-        goal[miss] = random_valid(int(miss.sum()))
-        near = miss & ((goal - start).norm(dim=-1) < min_distance)
-        if near.any():  # no further random draws: every other episode stays as drawn
-            _, ends = omap.span(region=1)
-            d = torch.cdist(start[near], ends)  # (k, 2)
+    miss = torch.nonzero(~ok.any(dim=1)).squeeze(1)
+    if miss.numel():
+        goal[miss] = random_valid(miss)
+        near = miss[(goal[miss] - start[miss]).norm(dim=-1) < min_distance]
+        # no further random draws: every other episode stays as drawn
+        for k in (index[near].unique().tolist() if stack else [None] if near.numel() else []):
+            rows = near if k is None else near[index[near] == k]
+            _, ends = (omap if k is None else omap.maps[k]).span(region=1)
+            d = torch.cdist(start[rows], ends)  # (rows, 2)
             far = d.argmax(dim=1)
-            goal[near] = ends[far]
+            goal[rows] = ends[far]
             moved = d.max(dim=1).values < min_distance
-            start[torch.nonzero(near).squeeze(1)[moved]] = ends[1 - far[moved]]
+            start[rows[moved]] = ends[1 - far[moved]]
     return torch.cat([start, theta[:, None]], -1), goal

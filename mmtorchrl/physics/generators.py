@@ -89,12 +89,13 @@ class MapSettings:
         return asdict(self)
 
 
-def prepared(grid: np.ndarray) -> ObstacleMap:
-    """The env's ObstacleMap of a generated grid: its regions are the ones starts and targets are
-    drawn in. Unreachable pores are part of a generated medium, so the split-map warning is off."""
+def prepared(grid: np.ndarray, **kwargs) -> ObstacleMap:
+    """The env's ObstacleMap of a generated grid (`prepare_map`'s keyword arguments): its regions are the
+    ones starts and targets are drawn in. Unreachable pores are part of a generated medium, so the
+    split-map warning is off."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="world: the map's free space is split")
-        return prepare_map(grid)
+        return prepare_map(grid, **kwargs)
 
 
 def _flood(fit: np.ndarray, seed: np.ndarray) -> np.ndarray:
@@ -221,6 +222,12 @@ def generate_map(settings: MapSettings | dict | None = None, **options) -> np.nd
     """The map of `settings` (or of `world.*` keyword options): (H, W) uint8, 1 = obstacle, with a
     free path across it (`endpoints`). Settings that give no such map are a one-line ConfigError."""
     s = settings if isinstance(settings, MapSettings) else MapSettings.from_options({**(settings or {}), **options})
+    return generate_prepared(s)[0]
+
+
+def generate_prepared(s: MapSettings) -> tuple[np.ndarray, ObstacleMap]:
+    """`generate_map`'s grid and its `prepared` ObstacleMap (made for the check; an env with the
+    default sensor in a non-periodic world can use it as it is)."""
     for stream in np.random.SeedSequence(int(s.seed)).spawn(MAX_DRAWS):
         grid = _draw(s, np.random.Generator(np.random.PCG64(stream)))
         try:
@@ -228,7 +235,7 @@ def generate_map(settings: MapSettings | dict | None = None, **options) -> np.nd
         except ConfigError:  # no place at all where a motor fits
             continue
         if endpoints(grid, omap) is not None:
-            return grid
+            return grid, omap
     raise ConfigError(f"world: no {s.family} map with a free path across it in {MAX_DRAWS} draws of seed {s.seed} "
                       f"(porosity {s.porosity}, sizes {s.size_min}-{s.size_max}a); allowed: a larger "
                       f"world.porosity or smaller obstacles")

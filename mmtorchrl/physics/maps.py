@@ -7,6 +7,7 @@ except along y in a periodic map, which repeats with period W (its number of col
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import warnings
@@ -129,8 +130,47 @@ def validate_map(arr, name: str = "map") -> np.ndarray:
     return (arr != 0).astype(np.uint8)
 
 
+class _Lookups:
+    """The cell lookups shared by ObstacleMap and MapStack (`grid`'s last two dimensions are the map's
+    H, W; `index`: each point's map in a stack, None for a single map)."""
+
+    @property
+    def shape(self):
+        return tuple(self.grid.shape[-2:])
+
+    def wrap_y(self, y: torch.Tensor) -> torch.Tensor:
+        return torch.remainder(y, self.shape[1]) if self.periodic else y
+
+    def in_bounds(self, xy: torch.Tensor) -> torch.Tensor:
+        H, W = self.shape
+        ok = (xy[..., 0] >= -0.5) & (xy[..., 0] < H - 0.5)
+        if not self.periodic:
+            ok = ok & (xy[..., 1] >= -0.5) & (xy[..., 1] < W - 0.5)
+        return ok & torch.isfinite(xy).all(-1)
+
+    def _cell_lookup(self, grid: torch.Tensor, xy: torch.Tensor, index: torch.Tensor | None = None) -> torch.Tensor:
+        """grid (H*s, W*s), or (K, H*s, W*s) with `index` (M,) for points xy (M, ..., 2), read at the
+        cells of the points; 0 outside the map."""
+        H, W = self.shape
+        s = self.res
+        x = xy[..., 0]
+        y = self.wrap_y(xy[..., 1])
+        ci = torch.floor((x + 0.5) * s).clamp(0, H * s - 1).long()
+        cj = torch.floor((y + 0.5) * s).clamp(0, W * s - 1).long()
+        c = grid[ci, cj] if index is None else grid[index.view(index.shape + (1,) * (ci.dim() - 1)), ci, cj]
+        return torch.where(self.in_bounds(xy), c, torch.zeros_like(c))
+
+    def clearance_at(self, xy: torch.Tensor, index: torch.Tensor | None = None) -> torch.Tensor:
+        """Clearance lower bound at points xy (..., 2); 0 outside the map."""
+        return self._cell_lookup(self.clearance, xy, index)
+
+    def region_at(self, xy: torch.Tensor, index: torch.Tensor | None = None) -> torch.Tensor:
+        """Connected region (see `regions`) of points xy (..., 2); 0 where a motor does not fit."""
+        return self._cell_lookup(self.regions, xy, index)
+
+
 @dataclass
-class ObstacleMap:
+class ObstacleMap(_Lookups):
     """A map prepared for the kernels.
 
     grid:      (H, W) uint8 on `device`, the map itself (env.obstacle_map).
@@ -154,10 +194,6 @@ class ObstacleMap:
     _neighbors: tuple | None = None
     _free_points: dict | None = None
     _wall_check: tuple | None = None  # `obstacles.wall_violations`' own geometry, made once
-
-    @property
-    def shape(self):
-        return tuple(self.grid.shape)
 
     def to(self, device) -> "ObstacleMap":
         return ObstacleMap(self.grid.to(device), self.padded.to(device), self.pad, self.periodic,
@@ -183,36 +219,6 @@ class ObstacleMap:
                     cnt[ii, jj] += 1
             self._neighbors = (off, cnt)
         return self._neighbors
-
-    # ---- lookups -------------------------------------------------------------------------
-    def wrap_y(self, y: torch.Tensor) -> torch.Tensor:
-        return torch.remainder(y, self.grid.shape[1]) if self.periodic else y
-
-    def in_bounds(self, xy: torch.Tensor) -> torch.Tensor:
-        H, W = self.grid.shape
-        ok = (xy[..., 0] >= -0.5) & (xy[..., 0] < H - 0.5)
-        if not self.periodic:
-            ok = ok & (xy[..., 1] >= -0.5) & (xy[..., 1] < W - 0.5)
-        return ok & torch.isfinite(xy).all(-1)
-
-    def _cell_lookup(self, grid: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
-        """grid (H*s, W*s) read at the cells of points xy (..., 2); 0 outside the map."""
-        H, W = self.grid.shape
-        s = self.res
-        x = xy[..., 0]
-        y = self.wrap_y(xy[..., 1])
-        ci = torch.floor((x + 0.5) * s).clamp(0, H * s - 1).long()
-        cj = torch.floor((y + 0.5) * s).clamp(0, W * s - 1).long()
-        c = grid[ci, cj]
-        return torch.where(self.in_bounds(xy), c, torch.zeros_like(c))
-
-    def clearance_at(self, xy: torch.Tensor) -> torch.Tensor:
-        """Clearance lower bound at points xy (..., 2); 0 outside the map."""
-        return self._cell_lookup(self.clearance, xy)
-
-    def region_at(self, xy: torch.Tensor) -> torch.Tensor:
-        """Connected region (see `regions`) of points xy (..., 2); 0 where a motor does not fit."""
-        return self._cell_lookup(self.regions, xy)
 
     @property
     def num_regions(self) -> int:
@@ -246,6 +252,69 @@ class ObstacleMap:
                 ok = ok & (self.regions == region)
             idx = torch.nonzero(ok)
             self._free_points[key] = (idx.to(torch.float32) + 0.5) / s - 0.5
+        return self._free_points[key]
+
+
+@dataclass
+class MapStack(_Lookups):
+    """K prepared maps of one shape for a batch of motors that each live in their own map: the
+    kernels take `index` (M,), each motor's map, and read its lookups there, with the pose in that
+    map's own frame. A motor reads nothing of another map (its lookups are clamped to its own
+    padded map, whose border is obstacle), so its physics and sensor are those of its map alone.
+
+    maps:   the K ObstacleMaps; their tensors are views of the stacked ones below.
+    grid, padded, clearance, regions: ObstacleMap's, stacked along a leading dimension K.
+    """
+
+    maps: tuple
+    grid: torch.Tensor
+    padded: torch.Tensor
+    pad: int
+    periodic: bool
+    clearance: torch.Tensor
+    res: int
+    regions: torch.Tensor
+    _neighbors: tuple | None = None
+    _free_points: dict | None = None
+
+    @classmethod
+    def from_maps(cls, maps) -> "MapStack":
+        maps = list(maps)
+        first = maps[0]
+        for m in maps[1:]:
+            if (m.shape, m.pad, m.periodic, m.res) != (first.shape, first.pad, first.periodic, first.res):
+                raise ValueError(f"MapStack: maps differ in shape, pad, periodicity or resolution: "
+                                 f"{first.shape} and {m.shape}")
+        stacked = {f: torch.stack([getattr(m, f) for m in maps]) for f in ("grid", "padded", "clearance", "regions")}
+        views = tuple(dataclasses.replace(m, **{f: t[k] for f, t in stacked.items()}) for k, m in enumerate(maps))
+        return cls(views, pad=first.pad, periodic=first.periodic, res=first.res, **stacked)
+
+    def __len__(self) -> int:
+        return len(self.maps)
+
+    def map_of(self, n: int, device=None) -> torch.Tensor:
+        """The map of each of n motors, (n,) int64: motor i lives in map i % K."""
+        return torch.arange(n, device=device) % len(self.maps)
+
+    def to(self, device) -> "MapStack":
+        return MapStack.from_maps(m.to(device) for m in self.maps)
+
+    def neighbor_table(self):
+        """The maps' `ObstacleMap.neighbor_table`s stacked: int8 (K, Hp, Wp, 25, 2) and (K, Hp, Wp)."""
+        if self._neighbors is None:
+            tables = [m.neighbor_table() for m in self.maps]
+            self._neighbors = (np.stack([t[0] for t in tables]), np.stack([t[1] for t in tables]))
+        return self._neighbors
+
+    def free_point_table(self, min_clearance: float = CONTACT, region: int | None = None):
+        """Every map's `free_points`, concatenated (P, 2), and where each map's begin (K,) and how many (K,)."""
+        if self._free_points is None:
+            self._free_points = {}
+        key = (min_clearance, region)
+        if key not in self._free_points:
+            pts = [m.free_points(min_clearance, region=region) for m in self.maps]
+            count = torch.tensor([len(p) for p in pts], device=self.grid.device)
+            self._free_points[key] = (torch.cat(pts), torch.cumsum(count, 0) - count, count)
         return self._free_points[key]
 
 

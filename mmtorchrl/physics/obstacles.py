@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from mmtorchrl.physics.integrators import draw_noise, free_space_path, orientation_path, wrap_angle
-from mmtorchrl.physics.maps import CONTACT, CUTOFF, ObstacleMap, connected_regions
+from mmtorchrl.physics.maps import CONTACT, CUTOFF, MapStack, ObstacleMap, connected_regions
 from mmtorchrl.physics.motors import MotorParams
 
 B_PP = 2.2974  # kT/a
@@ -75,8 +75,9 @@ def obstacle_force_from_rel(relx: torch.Tensor, rely: torch.Tensor, occ: torch.T
     return (mag * relx).sum(-1), (mag * rely).sum(-1)
 
 
-def _window(omap: ObstacleMap, xy: torch.Tensor):
-    """5x5 pixel window around each point: occupancy (M, 25) and rel vectors motor - pixel."""
+def _window(omap: ObstacleMap | MapStack, xy: torch.Tensor, index: torch.Tensor | None = None):
+    """5x5 pixel window around each point: occupancy (M, 25) and rel vectors motor - pixel.
+    `index` (M,): each point's map in a MapStack (None for an ObstacleMap); here and below."""
     offs = _offsets(xy.device)
     x = xy[:, 0]
     y = omap.wrap_y(xy[:, 1])
@@ -84,41 +85,44 @@ def _window(omap: ObstacleMap, xy: torch.Tensor):
     cj = torch.floor(y + 0.5).long()
     pi = ci[:, None] + offs[:, 0]
     pj = cj[:, None] + offs[:, 1]
-    Hp, Wp = omap.padded.shape
-    occ = omap.padded[(pi + omap.pad).clamp(0, Hp - 1), (pj + omap.pad).clamp(0, Wp - 1)].bool()
+    Hp, Wp = omap.padded.shape[-2:]
+    ii, jj = (pi + omap.pad).clamp(0, Hp - 1), (pj + omap.pad).clamp(0, Wp - 1)
+    occ = (omap.padded[ii, jj] if index is None else omap.padded[index[:, None], ii, jj]).bool()
     relx = x[:, None] - pi.to(xy.dtype)
     rely = y[:, None] - pj.to(xy.dtype)
     return occ, relx, rely
 
 
-def obstacle_force(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
+def obstacle_force(omap: ObstacleMap | MapStack, xy: torch.Tensor, index: torch.Tensor | None = None) -> torch.Tensor:
     """Total Eq. 7 force (M, 2) in kT/a at positions xy (M, 2)."""
-    occ, relx, rely = _window(omap, xy)
+    occ, relx, rely = _window(omap, xy, index)
     fx, fy = obstacle_force_from_rel(relx, rely, occ)
     return torch.stack([fx, fy], -1)
 
 
-def is_valid_position(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
+def is_valid_position(omap: ObstacleMap | MapStack, xy: torch.Tensor, index: torch.Tensor | None = None) -> torch.Tensor:
     """In the map, not in an obstacle pixel and >= 2a - tol from every pixel centre. (M,) bool."""
-    occ, relx, rely = _window(omap, xy)
+    occ, relx, rely = _window(omap, xy, index)
     d2 = relx * relx + rely * rely
     lim = (CONTACT - CONTACT_TOL) ** 2
     return omap.in_bounds(xy) & ~(occ & (d2 < lim)).any(-1)
 
 
-def crossed_pixel_centre(omap: ObstacleMap, cand: torch.Tensor, start: torch.Tensor, window=None) -> torch.Tensor:
+def crossed_pixel_centre(omap: ObstacleMap | MapStack, cand: torch.Tensor, start: torch.Tensor, window=None,
+                         index: torch.Tensor | None = None) -> torch.Tensor:
     """(M,) bool: the candidate overlaps (centre distance < 2a) an obstacle pixel whose centre it has
     passed, seen from the substep's start: (cand - pixel) . (start - pixel) < 0. Projecting such a
     candidate out of its pixels would push it out on the far side of the wall (tunnelling), so its
     translation is rejected. A motor sliding along a wall never meets this: its start and candidate
     lie on the same side of every pixel it touches. `window`: `_window(omap, cand)` if already made."""
-    occ, relx, rely = _window(omap, cand) if window is None else window
+    occ, relx, rely = _window(omap, cand, index) if window is None else window
     sx = relx + (start[:, 0] - cand[:, 0])[:, None]
     sy = rely + (start[:, 1] - cand[:, 1])[:, None]
     return (occ & (relx * relx + rely * rely < CONTACT * CONTACT) & (relx * sx + rely * sy < 0)).any(-1)
 
 
-def segment_blocked(omap: ObstacleMap, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
+def segment_blocked(omap: ObstacleMap | MapStack, start: torch.Tensor, end: torch.Tensor,
+                    index: torch.Tensor | None = None) -> torch.Tensor:
     """(M,) bool: the straight segment start -> end (M, 2) passes closer than SEG_CLEARANCE to an
     obstacle pixel centre. The pixels come from the 5x5 windows of points every <= _SEG_SPACING
     along the segments (as many as the longest needs: one host read)."""
@@ -126,7 +130,7 @@ def segment_blocked(omap: ObstacleMap, start: torch.Tensor, end: torch.Tensor) -
     n = max(1, math.ceil(float(d.norm(dim=-1).max()) / _SEG_SPACING))
     t = torch.arange(n + 1, device=start.device, dtype=start.dtype) / n
     pts = start[:, None] + t[None, :, None] * d[:, None]  # (M, n+1, 2)
-    occ, relx, rely = _window(omap, pts.reshape(-1, 2))
+    occ, relx, rely = _window(omap, pts.reshape(-1, 2), None if index is None else index.repeat_interleave(n + 1))
     M = start.shape[0]
     occ, relx, rely = occ.view(M, n + 1, 25), relx.view(M, n + 1, 25), rely.view(M, n + 1, 25)
     ax = relx + (start[:, None, 0] - pts[..., 0])[..., None]  # start - pixel centre
@@ -137,17 +141,18 @@ def segment_blocked(omap: ObstacleMap, start: torch.Tensor, end: torch.Tensor) -
     return (occ & (qx * qx + qy * qy < SEG_CLEARANCE * SEG_CLEARANCE)).flatten(1).any(-1)
 
 
-def _project_out(omap: ObstacleMap, xy: torch.Tensor, window=None) -> torch.Tensor:
-    """`window`: `_window(omap, xy)` of the first iteration, if already made."""
+def _project_out(omap: ObstacleMap | MapStack, xy: torch.Tensor, window=None, index=None) -> torch.Tensor:
+    """`window`: `_window(omap, xy, index)` of the first iteration, if already made."""
     for i in range(_PROJECTION_ITERS):
-        occ, relx, rely = window if i == 0 and window is not None else _window(omap, xy)
+        occ, relx, rely = window if i == 0 and window is not None else _window(omap, xy, index)
         d = torch.sqrt(relx * relx + rely * rely).clamp(min=1e-6)
         push = torch.where(occ & (d < CONTACT), (CONTACT - d) / d, torch.zeros_like(d))
         xy = xy + torch.stack([(push * relx).sum(-1), (push * rely).sum(-1)], -1)
     return xy
 
 
-def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: ObstacleMap, check_segments: bool = False):
+def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: ObstacleMap | MapStack,
+                            check_segments: bool = False, index: torch.Tensor | None = None):
     """Per-substep integration with Eq. 7 forces and hard-core contact (torch, any device).
 
     The loop runs without the segment check of step 4 (it needs a host read) and notes the motors
@@ -161,28 +166,29 @@ def obstacle_substeps_torch(pose, w, v, params: MotorParams, noise, omap: Obstac
     sig = params.sigma_r
     moved_long = torch.zeros(xy.shape[0], dtype=torch.bool, device=xy.device)
     for k in range(params.n_substeps):
-        drift = params.mobility * params.dt * obstacle_force(omap, xy)
+        drift = params.mobility * params.dt * obstacle_force(omap, xy, index)
         norm = drift.norm(dim=-1, keepdim=True)
         drift = drift * torch.clamp(DRIFT_CAP / norm.clamp(min=1e-12), max=1.0)
         cand = xy + drift + prop[:, k]
         if sig > 0:
             cand = cand + sig * noise[:, k, :2]
-        window = _window(omap, cand)  # read by both: the crossing test and the first projection
+        window = _window(omap, cand, index)  # read by both: the crossing test and the first projection
         crossed = crossed_pixel_centre(omap, cand, xy, window)
-        cand = _project_out(omap, cand, window)
-        ok = is_valid_position(omap, cand) & ~crossed
+        cand = _project_out(omap, cand, window, index)
+        ok = is_valid_position(omap, cand, index) & ~crossed
         long_move = ok & ((cand - xy).square().sum(-1) > SEG_MIN_MOVE * SEG_MIN_MOVE)
         if check_segments:
             idx = torch.nonzero(long_move).squeeze(-1)
             if idx.numel():
-                ok[idx] = ~segment_blocked(omap, xy[idx], cand[idx])
+                ok[idx] = ~segment_blocked(omap, xy[idx], cand[idx], None if index is None else index[idx])
         else:
             moved_long |= long_move
         xy = torch.where(ok[:, None], cand, xy)
     out = torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
     redo = torch.nonzero(moved_long).squeeze(-1)
     if redo.numel():
-        out[redo] = obstacle_substeps_torch(pose[redo], w[redo], v[redo], params, noise[redo], omap, True)
+        out[redo] = obstacle_substeps_torch(pose[redo], w[redo], v[redo], params, noise[redo], omap, True,
+                                            None if index is None else index[redo])
     return out
 
 
@@ -303,13 +309,17 @@ if _HAVE_NUMBA:
         return False
 
     @numba.njit(cache=True, parallel=True)
-    def _nb_channel_step(pose, prop, noise, sig_r, mob_dt, noff, ncnt, pad, clearance, res,
-                         H, Wm, periodic, out):
+    def _nb_channel_step(pose, prop, noise, sig_r, mob_dt, noffs, ncnts, pad, clearances, res,
+                         H, Wm, periodic, index, out):
         """Whole control step per motor. The clearance grid short-cuts are exact: beyond the
-        cut-off the force is zero, and a candidate whose clearance bound is >= 2a is valid."""
+        cut-off the force is zero, and a candidate whose clearance bound is >= 2a is valid.
+        noffs, ncnts, clearances: the maps' tables stacked (K, ...); motor m reads map index[m]."""
         N = pose.shape[0]
         S = noise.shape[1]
         for m in numba.prange(N):
+            noff = noffs[index[m]]
+            ncnt = ncnts[index[m]]
+            clearance = clearances[index[m]]
             x = float(pose[m, 0])
             y = float(pose[m, 1])
             for k in range(S):
@@ -347,11 +357,13 @@ if _HAVE_NUMBA:
             out[m, 1] = y
 
     @numba.njit(cache=True, parallel=True)
-    def _nb_sensor_crop(pose, padded, pad, W, Wm, periodic, out):
+    def _nb_sensor_crop(pose, paddeds, pad, W, Wm, periodic, index, out):
+        """paddeds: the padded maps stacked (K, Hp, Wp); motor m reads map index[m]."""
         N = pose.shape[0]
-        Hp, Wp = padded.shape
+        Hp, Wp = paddeds.shape[1:]
         c0 = (W - 1) / 2.0
         for m in numba.prange(N):
+            padded = paddeds[index[m]]
             c = math.cos(pose[m, 2])
             s = math.sin(pose[m, 2])
             y = pose[m, 1]
@@ -370,28 +382,45 @@ if _HAVE_NUMBA:
                     out[m, 0, i, j] = padded[xi, yi]
 
 
-def channel_step_numba(pose, w, v, params: MotorParams, omap: ObstacleMap, noise):
+def _stacked(omap: ObstacleMap | MapStack, index: torch.Tensor | None, n: int):
+    """(as_stack, each motor's map (n,) int64 numpy) for the numba kernels, which read stacked tables:
+    an ObstacleMap's as a stack of one."""
+    if index is None:
+        return (lambda a: a[None]), np.zeros(n, dtype=np.int64)
+    return (lambda a: a), index.detach().to(torch.int64).contiguous().numpy()
+
+
+def channel_step_numba(pose, w, v, params: MotorParams, omap: ObstacleMap | MapStack, noise, index=None):
     """CPU fast path of `channel_step`: orientations and propulsion vectorised in torch (they do
     not depend on position), positions in one compiled loop per motor."""
     theta_start, theta_end = orientation_path(pose[:, 2], w, params, noise[..., 2])
     step = (v * params.dt)[:, None]
     prop = torch.stack([step * torch.cos(theta_start), step * torch.sin(theta_start)], -1)
     xy = torch.empty(pose.shape[0], 2, dtype=pose.dtype)
-    H, Wm = omap.grid.shape
+    H, Wm = omap.shape
     noff, ncnt = omap.neighbor_table()
+    as_stack, maps = _stacked(omap, index, pose.shape[0])
     _nb_channel_step(
         pose.detach().contiguous().numpy(), prop.detach().numpy(), noise.detach().contiguous().numpy(),
-        float(params.sigma_r), float(params.mobility * params.dt), noff, ncnt, int(omap.pad),
-        omap.clearance.numpy(), int(omap.res), int(H), int(Wm), bool(omap.periodic), xy.numpy(),
+        float(params.sigma_r), float(params.mobility * params.dt), as_stack(noff), as_stack(ncnt), int(omap.pad),
+        as_stack(omap.clearance.numpy()), int(omap.res), int(H), int(Wm), bool(omap.periodic), maps, xy.numpy(),
     )
     return torch.cat([xy, wrap_angle(theta_end)[:, None]], -1)
 
 
-def sensor_crop_numba(omap: ObstacleMap, pose: torch.Tensor, W: int) -> torch.Tensor:
+def sensor_crop_numba(omap: ObstacleMap | MapStack, pose: torch.Tensor, W: int, index=None) -> torch.Tensor:
     out = torch.empty(pose.shape[0], 1, W, W, dtype=torch.uint8)
-    _nb_sensor_crop(pose.detach().contiguous().numpy(), omap.padded.numpy(), int(omap.pad), int(W),
-                    int(omap.grid.shape[1]), bool(omap.periodic), out.numpy())
+    as_stack, maps = _stacked(omap, index, pose.shape[0])
+    _nb_sensor_crop(pose.detach().contiguous().numpy(), as_stack(omap.padded.numpy()), int(omap.pad), int(W),
+                    int(omap.shape[1]), bool(omap.periodic), maps, out.numpy())
     return out
+
+
+def check_index(omap: ObstacleMap | MapStack, index: torch.Tensor | None, n: int) -> None:
+    """A MapStack's kernels need each motor's map (n,); an ObstacleMap's take none."""
+    if isinstance(omap, MapStack) != (index is not None) or (index is not None and index.shape != (n,)):
+        raise ValueError(f"a MapStack needs index (one map per motor, shape ({n},)), an ObstacleMap none; got "
+                         f"{type(omap).__name__} and index {None if index is None else tuple(index.shape)}")
 
 
 def use_numba(device, backend: str) -> bool:
@@ -405,12 +434,14 @@ def channel_step(
     w: torch.Tensor,
     v: torch.Tensor,
     params: MotorParams,
-    omap: ObstacleMap,
+    omap: ObstacleMap | MapStack,
     noise: torch.Tensor | None = None,
     generator: torch.Generator | None = None,
     backend: str = "auto",
+    index: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """One control step in a map, pose (N, 3) -> (N, 3).
+    """One control step in a map, pose (N, 3) -> (N, 3); in a MapStack, motor m in map index[m]
+    (each pose in its own map's frame).
 
     torch backend: motors whose whole free-space path keeps more than the cut-off from every
     pixel, in substeps of at most SEG_MIN_MOVE, take the vectorised free-space kernel (exact: the
@@ -418,17 +449,19 @@ def channel_step(
     backend (CPU, 'auto'): one compiled loop per motor with the same arithmetic and the same exact
     short-cuts.
     """
+    check_index(omap, index, pose.shape[0])
     if noise is None:
         noise = draw_noise(pose.shape[0], params, generator=generator, device=pose.device, dtype=pose.dtype)
     if use_numba(pose.device, backend):
-        return channel_step_numba(pose, w, v, params, omap, noise)
+        return channel_step_numba(pose, w, v, params, omap, noise, index)
     xy_path, theta_end = free_space_path(pose, w, v, params, noise)
     moves = (xy_path[:, 1:] - xy_path[:, :-1]).square().sum(-1)
-    far = (omap.clearance_at(xy_path) > CUTOFF).all(dim=1) & (moves <= SEG_MIN_MOVE * SEG_MIN_MOVE).all(dim=1)
+    far = (omap.clearance_at(xy_path, index) > CUTOFF).all(dim=1) & (moves <= SEG_MIN_MOVE * SEG_MIN_MOVE).all(dim=1)
     out = torch.cat([xy_path[:, -1], wrap_angle(theta_end)[:, None]], -1)
     near = torch.nonzero(~far).squeeze(-1)
     if near.numel():
-        out[near] = obstacle_substeps_torch(pose[near], w[near], v[near], params, noise[near], omap)
+        out[near] = obstacle_substeps_torch(pose[near], w[near], v[near], params, noise[near], omap,
+                                            index=None if index is None else index[near])
     return out
 
 
@@ -498,8 +531,8 @@ def _part_at(omap: ObstacleMap, xy: torch.Tensor) -> torch.Tensor:
     return torch.where(ok, labels[ci, cj], torch.zeros_like(ci, dtype=labels.dtype))
 
 
-def wall_violations(omap: ObstacleMap, pose: torch.Tensor, before: torch.Tensor | None = None,
-                    values=()) -> dict[str, torch.Tensor]:
+def wall_violations(omap: ObstacleMap | MapStack, pose: torch.Tensor, before: torch.Tensor | None = None,
+                    values=(), index: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Which motors break the hard-core method's promises, as (N,) bool masks (`.sum()` counts them):
 
     inside_obstacle: the motor (a disc of radius a) overlaps an obstacle pixel's sphere, i.e. its
@@ -512,7 +545,20 @@ def wall_violations(omap: ObstacleMap, pose: torch.Tensor, before: torch.Tensor 
         leading dimension N: reward, observations).
 
     Computed from `omap.grid` with its own geometry (not the kernels' lookups). A motor outside
-    the map is counted only as beyond_wall, one whose pose is not finite only as non_finite."""
+    the map is counted only as beyond_wall, one whose pose is not finite only as non_finite.
+    In a MapStack, motor m is checked in its map index[m] (its pose in that map's frame)."""
+    if isinstance(omap, MapStack):
+        check_index(omap, index, pose.shape[0])
+        pose, index = pose.detach().cpu(), index.cpu()
+        out = {k: torch.zeros(pose.shape[0], dtype=torch.bool) for k in ("inside_obstacle", "beyond_wall", "non_finite")}
+        for k, one in enumerate(omap.maps):
+            rows = torch.nonzero(index == k).squeeze(-1)
+            if rows.numel():
+                sub = wall_violations(one, pose[rows], None if before is None else before.detach().cpu()[rows],
+                                      [v.detach().cpu()[rows] for v in values])
+                for key, mask in sub.items():
+                    out[key][rows] = mask
+        return out
     x = pose.detach().to("cpu", torch.float64)
     n = x.shape[0]
     finite_pose = torch.isfinite(x).all(-1)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import torch
 
-from mmtorchrl.physics.maps import ObstacleMap
+from mmtorchrl.physics.maps import MapStack, ObstacleMap
 
 
 def sensor_offsets(W: int, device=None, dtype=torch.float32):
@@ -20,13 +20,16 @@ def sensor_offsets(W: int, device=None, dtype=torch.float32):
     return c - idx, idx - c  # forward offsets per row, rightward offsets per column
 
 
-def sensor_crop(omap: ObstacleMap, pose: torch.Tensor, W: int = 30, backend: str = "auto") -> torch.Tensor:
+def sensor_crop(omap: ObstacleMap | MapStack, pose: torch.Tensor, W: int = 30, backend: str = "auto",
+                index: torch.Tensor | None = None) -> torch.Tensor:
     """(N, 3) poses -> (N, 1, W, W) uint8 crops, for the whole batch without a Python loop
-    (one gather in torch; a compiled loop with the same arithmetic on CPU with numba)."""
-    from mmtorchrl.physics.obstacles import sensor_crop_numba, use_numba
+    (one gather in torch; a compiled loop with the same arithmetic on CPU with numba). In a
+    MapStack, motor m sees its map index[m] (its pose in that map's frame)."""
+    from mmtorchrl.physics.obstacles import check_index, sensor_crop_numba, use_numba
 
+    check_index(omap, index, pose.shape[0])
     if use_numba(pose.device, backend):
-        return sensor_crop_numba(omap, pose, W)
+        return sensor_crop_numba(omap, pose, W, index)
     f, r = sensor_offsets(W, pose.device, pose.dtype)
     c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
     x0 = pose[:, 0] + omap.pad + 0.5  # +0.5 so that truncation below rounds to nearest
@@ -34,10 +37,13 @@ def sensor_crop(omap: ObstacleMap, pose: torch.Tensor, W: int = 30, backend: str
     # x = x0 + f cos + r sin ; y = y0 + f sin - r cos   (outer sums over rows and columns)
     xs = (x0[:, None] + f[None] * c[:, None])[:, :, None] + (r[None] * s[:, None])[:, None, :]
     ys = (y0[:, None] + f[None] * s[:, None])[:, :, None] - (r[None] * c[:, None])[:, None, :]
-    Hp, Wp = omap.padded.shape
+    Hp, Wp = omap.padded.shape[-2:]
     xi = xs.floor().long().clamp_(0, Hp - 1)
     yi = ys.floor().long().clamp_(0, Wp - 1)
-    img = omap.padded.reshape(-1)[xi * Wp + yi]
+    flat = xi * Wp + yi
+    if index is not None:  # the motor's own map in the stack
+        flat += (index * (Hp * Wp))[:, None, None]
+    img = omap.padded.reshape(-1)[flat]
     return img.unsqueeze(1)
 
 
