@@ -57,7 +57,7 @@ def test_per_motor_map_physics_equals_single_map_physics_motor_by_motor(maps, ba
     n = 101 if backend == "numba" else 31  # uneven batches: 34 + 33 + 33 or 11 + 10 + 10 motors
     index = stack.map_of(n)
     g = torch.Generator().manual_seed(3)
-    env = MotorEnv(world="free_space", lam=1.0)  # only its motor parameters
+    env = MotorEnv(world="free_space", lam=2.0)  # its motor parameters: D_t 160, kicks beyond SEG_MIN_MOVE often
     p = env.params
     pose, _ = sample_start_goal(n, stack, 30.0, 1.0, g, "cpu")
     alone = [pose[index == k].clone() for k in range(K)]
