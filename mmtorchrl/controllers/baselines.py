@@ -150,6 +150,10 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     in the square or cross channel the transport DP of `mmtorchrl.controllers.dp_channel` for targets far
     ahead along +y, with the planner for the others (ChannelHybridPolicy)."""
     check_given(BaselineParams, params, "baseline")
+    maps = getattr(env.prepared_map, "maps", None)  # a MapStack: one generated map per motor
+    if maps is not None and len(maps) > 1:
+        raise ConfigError(f"world.maps: the classical controllers (imitation, baselines) read one map, the env has "
+                          f"{len(maps)}; allowed: world.maps=1 with them")
     if kind == "dp" and env.prepared_map is not None:
         from mmtorchrl.controllers.dp_channel import ChannelDPSettings, ChannelHybridPolicy
 

@@ -228,3 +228,12 @@ def test_the_benchmark_times_one_map_and_per_motor_maps():
     spec.loader.exec_module(mod)
     rows = mod.bench_maps(2, [4], 0.01, "cpu")
     assert [r[0] for r in rows] == ["random", "random:2"] and all(min(r[2:]) > 0 for r in rows)
+
+
+def test_classical_controllers_refuse_several_maps_in_one_line():
+    from mmtorchrl.controllers.baselines import make_baseline
+
+    env = MotorEnv("full_control", num_envs=4, world="random", world_options={"maps": 2}, seed=0)
+    with pytest.raises(ConfigError, match=r"^world.maps: the classical controllers \(imitation, baselines\) read one "
+                                          r"map, the env has 2; allowed: world.maps=1 with them$"):
+        make_baseline(env, "planner")
