@@ -1,4 +1,5 @@
 """train.py's command line in subprocesses: a run and a multirun, kill + resume, SIGTERM, run dir names."""
+import json
 import os
 import signal
 import subprocess
@@ -106,10 +107,16 @@ def test_a_map_file_names_the_run_dir_by_its_stem_not_its_path(tmp_path):
 
 @pytest.mark.slow
 def test_cli_run_and_multirun(tmp_path):
-    p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={tmp_path / 'single'}"])
+    single = tmp_path / "single"
+    p = _cli(TINY + ["train.eval.every_frames=0", f"hydra.run.dir={single}"])
     out = p.communicate(timeout=240)[0]
     assert p.returncode == 0, out[-3000:]
-    assert (tmp_path / "single" / "checkpoints" / "last.pt").exists()
+    assert (single / "checkpoints" / "last.pt").exists()
+    # the run ends with its report (at most 12 lines), also in summary.json
+    report = out[out.index("trained full-control, free space, task navigation: 256 frames"):].strip().splitlines()
+    assert len(report) <= 12 and any("transport towards (1000, 0), 100 runs x 50 tau" in x for x in report), out
+    assert any(x.strip() == f"tensorboard --logdir {single}" for x in report)
+    assert json.loads((single / "summary.json").read_text())["figures"]["transport"]["n"] == 100
     sweep = tmp_path / "sweep"
     p = _cli(["-m", "motor=rotor", "motor.R=1,3", "env.lam=0.194"] + TINY[:-1] +
              ["train.eval.every_frames=0", "collector.total_frames=128", f"hydra.sweep.dir={sweep}"])
@@ -117,6 +124,11 @@ def test_cli_run_and_multirun(tmp_path):
     assert p.returncode == 0, out[-3000:]
     runs = sorted(d.name for d in sweep.iterdir() if d.is_dir() and not d.name.startswith("."))
     assert runs == ["0_rotor_R1_lam0.194_free_space_navigation_seed0", "1_rotor_R3_lam0.194_free_space_navigation_seed0"]
+    # one line per run, then the sweep's table (mmtorchrl.cli.sweep)
+    assert all(f"{sweep / r}: 128 frames, success " in out for r in runs), out
+    rows = [x for x in out.splitlines() if x.startswith("| ")]
+    assert rows[0].startswith("| run | frames | success | transport v_max |"), out
+    assert [r.split(" | ")[0][2:] for r in rows[1:] if not r.startswith("|---")] == runs
     for r in runs:
         assert mmtorchrl.load_policy(sweep / r / "checkpoints" / "last.pt").meta["R"] in (1.0, 3.0)
     # a fresh run or sweep into those dirs is refused before Hydra rewrites their .hydra/ (config, overrides)
