@@ -30,6 +30,17 @@ def _value(rep: dict, key: str):
     return rep.get(key)
 
 
+def _cell(rep: dict, key: str, fmt: str) -> str:
+    """The value, and for a report figure its 95% interval ([lo, hi]; inf: runs that never arrived)."""
+    v = _value(rep, key)
+    if v is None:
+        return "-"
+    ci = rep.get("figures", {}).get(key, {}).get("ci95")
+    if not ci or ci[0] is None:
+        return fmt.format(v)
+    return f"{fmt.format(v)} [{fmt.format(ci[0])}, {'inf' if ci[1] is None else fmt.format(ci[1])}]"
+
+
 def table(sweep_dir) -> str:
     """A markdown table, one row per run of the sweep dir that wrote a summary.json (in job order)."""
     root = Path(sweep_dir)
@@ -45,7 +56,7 @@ def table(sweep_dir) -> str:
     cols = [c for c in COLUMNS if any(_value(rep, c[0]) is not None for _, rep in reports)]
     rows = ["| run | " + " | ".join(c[1] for c in cols) + " |", "|---|" + "---|" * len(cols)]
     for name, rep in reports:
-        cells = [("-" if v is None else fmt.format(v)) for v, fmt in ((_value(rep, k), f) for k, _, f in cols)]
+        cells = [_cell(rep, k, f) for k, _, f in cols]
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 

@@ -112,12 +112,12 @@ def test_load_policy_actor_choice_and_its_errors(tmp_path):
 def test_sweep_table_lists_each_run_in_job_order(tmp_path):
     for job, (frames, tr) in {"1_b": (200, 0.9123), "0_a": (100, 0.8), "10_c": (300, None)}.items():
         (tmp_path / job).mkdir()
-        figs = {"transport": {"mean": tr}} if tr is not None else {}
+        figs = {"transport": {"mean": tr, "ci95": [tr - 0.01, tr + 0.01]}} if tr is not None else {}
         (tmp_path / job / "summary.json").write_text(json.dumps(
             {"frames": frames, "best_eval_success": 1.0, "wall_s": 120.0, "figures": figs}))
     rows = table(tmp_path).splitlines()
     assert rows[0] == "| run | frames | success | transport v_max | min |"
     assert [r.split(" | ")[0] for r in rows[2:]] == ["| 0_a", "| 1_b", "| 10_c"]
-    assert rows[3] == "| 1_b | 200 | 1.00 | 0.912 | 2.0 |" and rows[4] == "| 10_c | 300 | 1.00 | - | 2.0 |"
+    assert rows[3] == "| 1_b | 200 | 1.00 | 0.912 [0.902, 0.922] | 2.0 |" and rows[4] == "| 10_c | 300 | 1.00 | - | 2.0 |"
     with pytest.raises(ConfigError, match="no <run>/summary.json under"):
         table(tmp_path / "0_a")
