@@ -50,7 +50,7 @@ TRAIN_RULES = {
     "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",
     "collector.updates_per_batch": "int>=0", "collector.warmup_transitions": "int>=0",
     "collector.init_random_frames": "int>=0", "motor.R": ">0", "motor.max_steps": "int>=1|null",
-    "motor.curriculum_T_d": ">0",
+    "motor.curriculum_T_d": ">0", "motor.total_frames": "int>=1",
     "imitation.frames": "int>=0", "imitation.noise": ">=0", "imitation.label": "bool", "imitation.bc_weight": ">=0",
     "imitation.bc_capacity": "int>=0", "imitation.pretrain_updates": "int>=0",
     # the demonstrator is built only once training runs: its settings are checked here, with the rest
