@@ -91,6 +91,10 @@ EVALUATE_RULES = {
     "evaluate.timed_arrival.runs": "int>=1", "evaluate.timed_arrival.T_c": ">=0",
     "evaluate.timed_arrival.window": ">0", "evaluate.timed_arrival.max_duration": ">0",
     "evaluate.timed_arrival.show": "int>=0", "evaluate.timed_arrival.bins": "int>=1",
+    # the lists of evaluate.generalisation (families, fixed, channel_policies): mmtorchrl.eval.splits.check_settings
+    "evaluate.generalisation.split": ("train", "validation", "test"), "evaluate.generalisation.maps": "int>=1",
+    "evaluate.generalisation.runs": "int>=1", "evaluate.generalisation.fixed_runs": "int>=1",
+    "evaluate.generalisation.time_limit": ">0", "evaluate.generalisation.channel_start": "xy",
 }
 
 

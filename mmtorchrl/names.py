@@ -9,7 +9,9 @@ from mmtorchrl.errors import ConfigError, shown
 
 MOTOR_TYPES = ("full_control", "rotor", "translator")
 BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
-EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival")
+EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival",
+               "generalisation")
+FAMILIES = ("obstacles", "porous", "maze", "channel")  # generated worlds (mmtorchrl/physics/generators.py)
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"  # the shipped policies, <name>.pt
 
 

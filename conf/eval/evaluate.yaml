@@ -8,6 +8,7 @@ defaults:
   - _self_
 
 experiment: all         # all | policy_maps | steering | local | free_space | localization | channels | timed_arrival
+                        # | generalisation
                         # (or a list of them)
 # Controllers compared in every figure: checkpoint paths / run dirs, shipped pretrained names
 # (mmtorchrl.list_pretrained()), or classical baselines baseline[:kind][@motor[_R<r>]] with kind

@@ -243,3 +243,8 @@ def check_evaluate_names(composed) -> None:
     if OmegaConf.is_list(policies):
         for spec in policies:
             check_policy_spec(spec)
+    generalisation = OmegaConf.select(composed, "evaluate.generalisation")
+    if generalisation is not None:
+        from mmtorchrl.eval.splits import check_settings
+
+        check_settings(generalisation)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import torch
@@ -43,18 +44,24 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
         count = options.pop("maps", 1)
         check_value("world.maps", count, "int>=1")
         settings = MapSettings.from_options(options)
-        maps = []
-        for k in range(int(count)):
-            grid, omap = generate_prepared(dataclasses.replace(settings, seed=settings.seed + k))
-            if (periodic, sensor_size) != (False, 30):  # not the generator's own preparation
-                omap = prepared(grid, periodic=periodic, sensor_size=sensor_size)
-            maps.append(omap.to(device))
+        maps = [generated_map(dataclasses.replace(settings, seed=settings.seed + k), periodic, sensor_size, device)
+                for k in range(int(count))]
         return maps[0] if len(maps) == 1 else MapStack.from_maps(maps)
     elif is_map_path(world):
         grid = load_map(world)
     else:
         raise ConfigError(f"world: unknown world {shown(world)}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
     return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
+
+
+@functools.lru_cache(maxsize=8)
+def generated_map(settings: MapSettings, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap:
+    """The prepared ObstacleMap of a generated world, kept for the next env of the same settings (a
+    pure function of them; an evaluation builds one env per map and controller)."""
+    grid, omap = generate_prepared(settings)
+    if (periodic, sensor_size) != (False, 30):  # not the generator's own preparation
+        omap = prepared(grid, periodic=periodic, sensor_size=sensor_size)
+    return omap.to(device)
 
 
 def min_distance_or_threshold(field: str, value, threshold: float) -> float:

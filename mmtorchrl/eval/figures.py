@@ -414,3 +414,32 @@ def arrival_histograms(hists, T_c, path, writer=None, bins: int = 40):
     """Fig. 6d: arrival-time histograms with and without the arrival-time constraint."""
     return _histogram_panels(hists, {"unconstrained": "tab:blue", "constrained": "tab:red"}, path, writer,
                              "fig6d_arrival_histograms", "arrival time / τ", bins, vline=T_c)
+
+
+def arrival_by_family(bars, path, writer=None, time_limit: float | None = None):
+    """Generalisation: the fraction of runs arriving within the time limit, per map family (groups)
+    and controller (bars in its `line_styles` colour, hatched for a classical one), with the Wilson
+    95% interval. bars: (family, label, proportion dict)."""
+    plt = _plt()
+    families = list(dict.fromkeys(b[0] for b in bars))
+    labels = list(dict.fromkeys(b[1] for b in bars))
+    styles = dict(zip(labels, line_styles(labels)))
+    got = {(f, lb): p for f, lb, p in bars}
+    width = 0.8 / max(1, len(labels))
+    fig, ax = plt.subplots(figsize=(min(12.0, 3.0 + 0.25 * len(families) * len(labels)), 3.4))
+    for k, label in enumerate(labels):
+        xs = [i + (k - (len(labels) - 1) / 2) * width for i, f in enumerate(families) if (f, label) in got]
+        ps = [got[(f, label)] for f in families if (f, label) in got]
+        mean = np.array([p["mean"] or 0.0 for p in ps])
+        lo = np.array([p["ci95"][0] if p["ci95"][0] is not None else m for p, m in zip(ps, mean)])
+        hi = np.array([p["ci95"][1] if p["ci95"][1] is not None else m for p, m in zip(ps, mean)])
+        st = styles[label]
+        ax.bar(xs, mean, width, color=st["color"], hatch="//" if st["linestyle"] != "-" else None,
+               edgecolor="white", label=label)
+        ax.errorbar(xs, mean, yerr=[mean - lo, hi - mean], fmt="none", ecolor="k", lw=0.8, capsize=2)
+    ax.set_xticks(range(len(families)), families, rotation=30, ha="right")
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("arrived" + (f" within {time_limit:g} τ" if time_limit else ""))
+    ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
+    fig.tight_layout()
+    return save(fig, path, writer, "generalisation_arrival")

@@ -24,7 +24,7 @@ from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.eval import figures
-from mmtorchrl.eval.stats import arrival_summary, proportion, summary
+from mmtorchrl.eval.stats import arrival_summary, lower_median, proportion, summary
 from mmtorchrl.names import EXPERIMENTS, experiment_names, parse_baseline
 from mmtorchrl.physics.motors import ACTION_NAMES, DEFAULT_R, mirror_action
 
@@ -148,14 +148,16 @@ class Settings:
     seed: int = 0
     progress: bool = True
     backend: str = "auto"
+    baseline_params: dict = field(default_factory=dict)  # of every baseline a protocol adds (generalisation)
 
 
 def make_env_for(entry: PolicyEntry, st: Settings, n: int, world="free_space", task="navigation",
-                 periodic=False, lam=None, brownian=True, T_c=5.0, seed_offset=0) -> MotorEnv:
+                 periodic=False, lam=None, brownian=True, T_c=5.0, seed_offset=0, world_options=None) -> MotorEnv:
     m = entry.meta
     return MotorEnv(motor=m["motor"], R=m["R"], world=world, task=task, num_envs=int(n), lam=lam,
                     brownian=brownian, max_steps=None, device=st.device, seed=st.seed + seed_offset,
-                    periodic=periodic, sensor_size=int(m.get("W") or 30), T_c=T_c, backend=st.backend)
+                    periodic=periodic, sensor_size=int(m.get("W") or 30), T_c=T_c, backend=st.backend,
+                    world_options=world_options)
 
 
 class PeriodOccupancy:
@@ -495,9 +497,141 @@ def timed_arrival(entries, cfg, st: Settings, out: str, writer=None) -> dict:
                                bins=int(cfg.bins))
     return res
 
+# ---- generalisation: maps no training saw (mmtorchrl/eval/splits.py) ---------------------------
+@dataclass
+class BenchMap:
+    """One map of the generalisation benchmark: its family, its name there, the env's world (and
+    options), the start (x, y) and goal (x, y) of its runs, and the noise seed offset of its runs."""
+
+    family: str
+    name: str
+    world: str
+    options: dict | None
+    start: tuple
+    goal: tuple
+    seed_offset: int
+
+
+def generalisation_maps(cfg, st: Settings) -> list:
+    """The maps of evaluate.generalisation: per family in `families` the first `maps` seeds of
+    `split`, then each map of `fixed`. Generated maps and map files run from `endpoints` (nearest the
+    middle of the sides y = 0 and y = W - 1, joined by a path where a motor fits); the channels run
+    Fig. 5f's course (14, 5) -> (14, 105). Noise seeds are offset by the map, not its position in
+    the lists: 100000 (family index + 1) + seed for a generated map, 1000 + the fixed map's index
+    in splits.CHANNEL_WORLDS + splits.CHIP_MAPS (2000 for any other file)."""
+    from mmtorchrl.envs.worlds import generated_map
+    from mmtorchrl.eval import splits
+    from mmtorchrl.physics.generators import MapSettings, endpoints, prepared
+    from mmtorchrl.physics.maps import load_map
+
+    splits.check_settings(cfg)
+    out = []
+    for family in cfg.families:
+        fi = splits.FAMILIES.index(family)
+        for seed in splits.split_seeds(str(cfg.split), int(cfg.maps)):
+            omap = generated_map(MapSettings(family=family, seed=seed), False, 30, torch.device(st.device))  # as the envs ask
+            start, goal = endpoints(omap.grid.cpu().numpy(), omap.to("cpu"))
+            out.append(BenchMap(family, str(seed), "random", dict(family=family, seed=seed), start, goal,
+                                100_000 * (fi + 1) + seed))
+    known = splits.CHANNEL_WORLDS + splits.CHIP_MAPS
+    for name in map(str, cfg.fixed):
+        world, label = splits.fixed_world(name), splits.fixed_label(name)
+        offset = 1000 + known.index(name) if name in known else 2000
+        if world in splits.CHANNEL_WORLDS:
+            ends = (float(cfg.channel_start[0]), float(cfg.channel_start[1])), FIRST_PASSAGE_GOAL
+        else:
+            ends = endpoints(load_map(world), prepared(load_map(world)))
+            if ends is None:
+                raise ConfigError(f"evaluate.generalisation.fixed: {shown(name)} has no path where a motor fits "
+                                  f"(2a from every obstacle pixel) from its side y = 0 to its side y = W - 1; "
+                                  f"allowed: a map with a way in at y = 0 and a way out at the last column")
+        out.append(BenchMap(label, label, world, None, *ends, offset))
+    return out
+
+
+def generalisation_entries(entries, cfg, st: Settings) -> tuple[list, dict]:
+    """`entries`, the shipped channel policies of cfg.channel_policies not among them, and for each
+    motor (and R) the full-map geodesic planner the times are compared with: a baseline of kind auto
+    or planner already listed (auto is the planner in maps), else baseline:planner@<motor> added.
+    Returns (entries, {(motor, R): planner entry})."""
+    given = {e.spec for e in entries}
+    extra = [str(s) for s in cfg.channel_policies if str(s) not in given]
+    out = list(entries) + (resolve_policies(extra, st.device, baseline_params=st.baseline_params) if extra else [])
+    ref = {}
+    for e in out:
+        if e.is_baseline and e.extra.get("kind") in ("auto", "planner"):
+            ref.setdefault((e.meta["motor"], e.meta["R"]), e)
+    for motor, R in dict.fromkeys((e.meta["motor"], e.meta["R"]) for e in out):
+        if (motor, R) not in ref:
+            suffix = "" if R == DEFAULT_R[motor] else f"_R{R:g}"
+            e = resolve_policy(f"baseline:planner@{motor}{suffix}", st.device, baseline_params=st.baseline_params)
+            if e.label in {x.label for x in out}:
+                e.label = f"{e.label} [{e.spec}]"
+            out.append(e)
+            ref[(motor, R)] = e
+    return out, ref
+
+
+def vs_planner(times, ref_times) -> dict:
+    """Arrival time relative to the planner over the pairs (same map, start, goal and noise seed)
+    where both arrived: summary of the per-pair ratios t / t_planner, their median, and
+    ratio_of_means = sum t / sum t_planner over those pairs."""
+    t, r = torch.as_tensor(times, dtype=torch.float64), torch.as_tensor(ref_times, dtype=torch.float64)
+    both = ~(torch.isnan(t) | torch.isnan(r))
+    ratio = t[both] / r[both]
+    return summary(ratio, unit="x planner", pairs=int(t.numel()), median=lower_median(ratio) if both.any() else None,
+                   ratio_of_means=float(t[both].sum() / r[both].sum()) if both.any() else None)
+
+
+@torch.no_grad()
+def generalisation(entries, cfg, st: Settings, out: str, writer=None) -> dict:
+    """Maps no training saw (docs/EVALUATION.md): per family (each generated family of the test split,
+    each fixed map), each controller's arrival within `time_limit` from the map's start to its goal
+    (fraction with a Wilson CI, mean and median time) and its time relative to the full-map planner
+    of its motor on the same pairs and noise. Runs per map: `runs` (generated), `fixed_runs` (fixed);
+    run k starts at the heading theta_k = 2 pi k / n - pi."""
+    maps = generalisation_maps(cfg, st)
+    entries, ref = generalisation_entries(entries, cfg, st)
+    for e in entries:
+        _note_if_blind(e, ["maps with obstacles"])
+    steps = steps_for(cfg.time_limit)
+    times = {}  # (family, label) -> [(n,) first arrivals per map]
+    rows = []
+    for m in maps:
+        n = int(cfg.fixed_runs if m.options is None else cfg.runs)
+        theta = 2 * torch.pi * torch.arange(n) / n - torch.pi
+        start = torch.cat([torch.tensor(m.start).expand(n, 2), theta[:, None]], -1)
+        for e in entries:
+            env = make_env_for(e, st, n, world=m.world, world_options=m.options, seed_offset=m.seed_offset)
+            r = rollout(env, e.make(env), start_state(env, start, torch.tensor(m.goal)), steps, record_every=None,
+                        stop_on_arrival=True, desc=f"generalisation {e.label} {m.family} {m.name}",
+                        progress=st.progress)
+            times.setdefault((m.family, e.label), []).append(r["first_arrival"])
+        for e in entries:
+            planner = times[(m.family, ref[(e.meta["motor"], e.meta["R"])].label)][-1]
+            rows += [[e.label, m.family, m.name, k, *map(_f, (*m.start, *m.goal)), _f(t), _f(p)]
+                     for k, (t, p) in enumerate(zip(times[(m.family, e.label)][-1], planner))]
+    res, bars = {}, []
+    limit = float(cfg.time_limit)
+    for family in dict.fromkeys(m.family for m in maps):
+        key = f"generalisation_{family}"
+        count = sum(m.family == family for m in maps)
+        for e in entries:
+            fa = torch.cat(times[(family, e.label)])
+            planner = ref[(e.meta["motor"], e.meta["R"])]
+            res.setdefault(key, {})[e.label] = arrival_summary(
+                fa, limit, unit="tau", max_tau=limit, maps=count, planner=planner.label,
+                vs_planner=vs_planner(fa, torch.cat(times[(family, planner.label)])))
+            bars.append((family, e.label, res[key][e.label]["arrived"]))
+    write_csv(os.path.join(out, "generalisation.csv"), ["policy", "family", "map", "run", "start_x", "start_y",
+                                                        "goal_x", "goal_y", "arrival_tau", "planner_tau"], rows)
+    figures.arrival_by_family(bars, os.path.join(out, "generalisation_arrival.png"), writer, limit)
+    return res
+
 
 PROTOCOLS = dict(policy_maps=policy_maps, steering=steering, local=local, free_space=free_space,
-                 localization=localization, channels=channels, timed_arrival=timed_arrival)
+                 localization=localization, channels=channels, timed_arrival=timed_arrival,
+                 generalisation=generalisation)
 
 
 def run_experiment(name: str, entries, cfg, st: Settings, out: str, writer=None) -> dict:

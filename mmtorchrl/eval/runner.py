@@ -52,12 +52,16 @@ def prepare(cfg: DictConfig):
     check_config(cfg, EVALUATE_RULES)
     names = experiment_names(OmegaConf.to_container(cfg.experiment) if OmegaConf.is_config(cfg.experiment)
                              else cfg.experiment)
+    if "generalisation" in names:
+        from mmtorchrl.eval.splits import check_settings
+
+        check_settings(cfg.evaluate.generalisation)
     policies = OmegaConf.to_container(cfg.policies) if OmegaConf.is_config(cfg.policies) else cfg.policies
     bparams = _given(cfg.get("baseline"))  # null: the tuned default
     dparams = _given(cfg.get("dp"))  # null: the task's default table
     entries = resolve_policies(policies, cfg.device, baseline_params=bparams, dp_params=dparams)
     st = Settings(device=str(cfg.device), seed=int(cfg.seed), progress=bool(cfg.progress),
-                  backend=str(cfg.get("backend", "auto")))
+                  backend=str(cfg.get("backend", "auto")), baseline_params=bparams)
     return names, entries, st, bparams, dparams
 
 

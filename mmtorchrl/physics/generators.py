@@ -31,9 +31,9 @@ import numpy as np
 import torch
 
 from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.names import FAMILIES
 from mmtorchrl.physics.maps import CONTACT, ObstacleMap, prepare_map
 
-FAMILIES = ("obstacles", "porous", "maze", "channel")
 MAX_DRAWS = 20
 EDGE = 4.0  # the region must come this close to the sides y = 0 and y = W - 1 (the nearest a motor fits is ~2)
 

@@ -69,7 +69,9 @@ def _kinds():
     train = {**TRAIN_RULES, **_nullable(DPSettings.RULES, "imitation.dp"), **train_other,
              "imitation.demonstrator_params": BaselineParams.RULES}  # an empty dict of optional fields
     evaluate = {**EVALUATE_RULES, **_nullable(BaselineParams.RULES, "baseline"), **_nullable(DPSettings.RULES, "dp"),
-                "experiment": "experiment", "policies": "policies"}
+                "experiment": "experiment", "policies": "policies",
+                "evaluate.generalisation.families": "families", "evaluate.generalisation.fixed": "fixed maps",
+                "evaluate.generalisation.channel_policies": "policy list"}
     return train, evaluate
 
 
@@ -132,6 +134,11 @@ SPECIAL = {  # kinds of leaves that take a name or a path
     "experiment": ["nope", "[]", "[free_space,nope]", "1", *UNICODE, "x" * LONG, "[[free_space]]"],
     "policies": ["[]", "no_such_policy", "[baseline@hovercraft]", "[baseline:nope]", "1", "[1]", *UNICODE,
                  "x" * LONG, "[baseline@full_control,baseline@full_control]", "{x: 1}"],
+    # evaluate.generalisation's lists (mmtorchrl.eval.splits.check_settings; [] is none, null an error)
+    "families": ["[mazes]", "maze", "[maze,maze]", "1", "[1]", "{x: 1}", "['π']", "x" * LONG],
+    "fixed maps": ["[moon]", "[no_such.png]", "chip", "[chip,chip]", "1", "[[chip]]", "{x: 1}", "['🚀']", "x" * LONG],
+    "policy list": ["[no_such_policy]", "[baseline@hovercraft]", "square_full_control", "1", "{x: 1}", "['ü']",
+                    "x" * LONG],
 }
 
 

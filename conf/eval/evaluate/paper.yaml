@@ -46,3 +46,15 @@ timed_arrival:          # Fig. 6
   max_duration: 30.0
   show: 3
   bins: 40
+generalisation:         # maps no training saw (mmtorchrl/eval/splits.py, docs/EVALUATION.md)
+  split: test           # the generated maps' seeds: test (20000-20999) | validation (10000-10999) | train (0-9999)
+  families: [obstacles, porous, maze, channel]  # generated families (MapSettings defaults: 60 x 90 a)
+  maps: 20              # the first seeds of the split, per family
+  runs: 5               # runs per generated map (same start, goal and noise seed for every controller)
+  fixed: [square_channel, cross_channel, serpentine, zigzag, chip]  # and fixed maps: channels, mmtorchrl/eval/maps/*.png or .png/.npy paths
+  fixed_runs: 20        # runs per fixed map
+  channel_start: [14.0, 5.0]  # the channels' course: from here to (14, 105), Fig. 5f's
+  time_limit: 150.0     # runs not arrived by then count as not arrived (tau)
+  # shipped channel-specific policies run beside `policies` (those listed there are not repeated); [] for none.
+  # The full-map planner of each motor (baseline:planner@<motor>) is added as the reference unless listed.
+  channel_policies: [square_full_control, square_rotor_R1, cross_full_control, cross_rotor_R1]

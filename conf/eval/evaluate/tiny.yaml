@@ -38,3 +38,10 @@ timed_arrival:
   max_duration: 7.0
   show: 2
   bins: 10
+generalisation:
+  maps: 1
+  runs: 2
+  fixed: [square_channel, chip]
+  fixed_runs: 2
+  time_limit: 8.0
+  channel_policies: [square_rotor_R1]
