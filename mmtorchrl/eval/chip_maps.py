@@ -70,17 +70,21 @@ def chip() -> np.ndarray:
 MAPS = {"serpentine": serpentine, "zigzag": zigzag, "chip": chip}
 
 
-def path_of(name: str) -> str:
-    return os.path.join(MAPS_DIR, f"{name}.png")
+def main(argv=None):
+    import argparse
+    import sys
 
-
-def main():
     from PIL import Image
 
-    os.makedirs(MAPS_DIR, exist_ok=True)
+    p = argparse.ArgumentParser(prog="python -m mmtorchrl.eval.chip_maps",
+                                description="Write the generalisation benchmark's chip maps as PNGs.")
+    p.add_argument("--out", default=MAPS_DIR, help="folder to write <name>.png to (default: mmtorchrl/eval/maps)")
+    out = p.parse_args(sys.argv[1:] if argv is None else argv).out
+    os.makedirs(out, exist_ok=True)
     for name, draw in MAPS.items():
-        Image.fromarray(draw() * 255).save(path_of(name))
-        print(f"wrote {os.path.relpath(path_of(name))}")
+        path = os.path.join(out, f"{name}.png")
+        Image.fromarray(draw() * 255).save(path)
+        print(f"wrote {os.path.relpath(path)}")
 
 
 if __name__ == "__main__":

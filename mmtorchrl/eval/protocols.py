@@ -565,8 +565,7 @@ def generalisation_entries(entries, cfg, st: Settings) -> tuple[list, dict]:
         if (motor, R) not in ref:
             suffix = "" if R == DEFAULT_R[motor] else f"_R{R:g}"
             e = resolve_policy(f"baseline:planner@{motor}{suffix}", st.device, baseline_params=st.baseline_params)
-            if e.label in {x.label for x in out}:
-                e.label = f"{e.label} [{e.spec}]"
+            e.label = f"{motor_label(motor, R)} (planner)"  # beside a listed steer baseline's "(baseline)"
             out.append(e)
             ref[(motor, R)] = e
     return out, ref
@@ -620,7 +619,7 @@ def generalisation(entries, cfg, st: Settings, out: str, writer=None) -> dict:
             fa = torch.cat(times[(family, e.label)])
             planner = ref[(e.meta["motor"], e.meta["R"])]
             res.setdefault(key, {})[e.label] = arrival_summary(
-                fa, limit, unit="tau", max_tau=limit, maps=count, planner=planner.label,
+                fa, limit, unit="tau", max_tau=limit, maps=count, spec=e.spec, planner=planner.label,
                 vs_planner=vs_planner(fa, torch.cat(times[(family, planner.label)])))
             bars.append((family, e.label, res[key][e.label]["arrived"]))
     write_csv(os.path.join(out, "generalisation.csv"), ["policy", "family", "map", "run", "start_x", "start_y",

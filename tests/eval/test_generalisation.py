@@ -104,12 +104,13 @@ def test_protocol_reports_arrival_and_time_vs_planner(tmp_path):
     assert set(figs) == {"generalisation_maze", "generalisation_chip"}
     planner = "full-control (baseline)"
     for family, per in figs.items():
-        assert set(per) == {planner, "rotor R=1 (square_rotor_R1)", "rotor R=1 (baseline)"}, family
+        assert set(per) == {planner, "rotor R=1 (square_rotor_R1)", "rotor R=1 (planner)"}, family
         for label, s in per.items():
             assert {"arrived", "mean", "median", "vs_planner", "planner", "maps", "cap"} <= set(s)
             assert s["n"] + s["missing"] == 2 and s["maps"] == 1  # tiny: 2 runs on 1 map per family
             assert 0 <= s["arrived"]["mean"] <= 1 and s["arrived"]["ci95"][0] <= s["arrived"]["mean"]
-        assert per["rotor R=1 (square_rotor_R1)"]["planner"] == "rotor R=1 (baseline)"
+        assert per["rotor R=1 (square_rotor_R1)"]["planner"] == "rotor R=1 (planner)"
+        assert per["rotor R=1 (planner)"]["spec"] == "baseline:planner@rotor_R1"
         own = per[planner]["vs_planner"]
         if own["n"]:
             assert own["mean"] == pytest.approx(1.0) and own["ratio_of_means"] == pytest.approx(1.0)
@@ -123,3 +124,10 @@ def test_protocol_reports_arrival_and_time_vs_planner(tmp_path):
             assert (r["arrival_tau"] == r["planner_tau"]) or math.isnan(float(r["arrival_tau"]))
     assert (tmp_path / "generalisation" / "generalisation_arrival.png").stat().st_size > 0
     assert OmegaConf.to_container(cfg.evaluate.generalisation)["split"] == doc["protocol"]["split"]
+
+
+def test_the_added_planner_is_drawn_as_a_classical_controller():
+    from mmtorchrl.eval.figures import line_style
+
+    assert line_style("rotor R=1 (planner)") == line_style("rotor R=1 (baseline)")
+    assert line_style("rotor R=1 (planner)") != line_style("rotor R=1 (square_rotor_R1)")
