@@ -28,7 +28,8 @@ SEED = 2026  # the report's noise: distinct from train.eval.seed (12345) and eva
 # `python -m mmtorchrl.cli.dp --task transport` (free-space transport) and `--task navigation` (the mean
 # first arrival 10a ahead, 1000 runs), docs/RESULTS.md. Keys: (motor, R or None for any R).
 PAPER = {
-    "transport": {("full_control", None): "~0.85", ("rotor", None): "slightly < 0.85", ("translator", None): "~0.23"},
+    "transport": {("full_control", None): "~0.85", ("rotor", None): "slightly < 0.85",
+                  ("rotor", 5.0): "the rotors' least", ("translator", None): "~0.23"},
     "first_arrival": {("full_control", None): "~0.5", ("rotor", None): "~0.5", ("translator", None): "~4"},
     "channel_transport": {("full_control", None): "~0.65", ("rotor", 1.0): "~0.65", ("rotor", 3.0): "~0.65",
                           ("translator", None): "~0.13"},
