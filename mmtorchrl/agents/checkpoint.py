@@ -258,12 +258,13 @@ class Policy(TensorDictModule):
             return super().forward(tensordict, *args, **kwargs)
 
 
-def load_policy(path_or_name, device="cpu", env=None, actor: str = "online") -> Policy:
+def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) -> Policy:
     """Deterministic policy from a checkpoint file, a run dir (its checkpoints/best.pt, else last.pt) or
-    a shipped name (see list_pretrained()). With `env`, also checks that it matches the motor type and sensor size. `actor` (training
-    checkpoints only): online (default), target (the loss's Polyak-averaged actor) or best (the one
-    whose evaluation made the checkpoint best.pt, `train.eval.target_actor`)."""
-    if actor not in ACTORS:
+    a shipped name (see list_pretrained()). With `env`, also checks that it matches the motor type and
+    sensor size. `actor` (training checkpoints): online, target (the loss's Polyak-averaged actor) or
+    best (the one whose evaluation made the checkpoint best.pt, `train.eval.target_actor`); default: best
+    for a best.pt, online otherwise. A policy file holds one actor, which it loads."""
+    if actor is not None and actor not in ACTORS:
         raise ConfigError(f"load_policy: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
     p = Path(str(path_or_name))
     if not p.exists() and (PRETRAINED_DIR / f"{path_or_name}.pt").is_file():
@@ -278,7 +279,7 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str = "online") -> 
     try:
         net = NetConfig(**ckpt["net"])
         module = Actor(net)
-        module.load_state_dict(_actor_weights(ckpt, actor))
+        module.load_state_dict(_actor_weights(ckpt, actor or ("best" if p.name == "best.pt" else "online")))
     except (KeyError, TypeError, RuntimeError) as e:
         raise ConfigError(f"load_policy: {ckpt['path']!r} has no usable actor ({type(e).__name__})") from None
     policy = Policy(module, net, ckpt.get("meta", {})).to(device).eval()

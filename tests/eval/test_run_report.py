@@ -96,13 +96,20 @@ def test_a_finished_run_reports_in_at_most_12_lines_and_writes_summary_json(tmp_
 def test_load_policy_actor_choice_and_its_errors(tmp_path):
     from mmtorchrl.agents.trainer import train
 
-    train(cfg(*TINY, "train.logger.backend=none"), run_dir=tmp_path)
+    train(cfg(*TINY, "train.logger.backend=none", "train.eval.target_actor=true"), run_dir=tmp_path)
     best = tmp_path / "checkpoints" / "best.pt"
     ck = load_checkpoint(best)
     target = mmtorchrl.load_policy(best, actor="target").module.state_dict()
     assert all(torch.equal(v, target_actor_weights(ck["loss"])[k]) for k, v in target.items())
-    online = mmtorchrl.load_policy(best).module.state_dict()
+    online = mmtorchrl.load_policy(best, actor="online").module.state_dict()
     assert all(torch.equal(v, ck["actor"][k]) for k, v in online.items())
+    # a best.pt loads, by default, the actor whose evaluation made it best.pt; last.pt the online one
+    winner = ck["actor"] if ck["best_actor"] == "online" else target_actor_weights(ck["loss"])
+    default = mmtorchrl.load_policy(best).module.state_dict()
+    assert all(torch.equal(v, winner[k]) for k, v in default.items())
+    last = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert all(torch.equal(v, last["actor"][k]) for k, v in
+               mmtorchrl.load_policy(tmp_path / "checkpoints" / "last.pt").module.state_dict().items())
     with pytest.raises(ConfigError, match=r"^load_policy: unknown actor 'avg'; allowed: online, target, best$"):
         mmtorchrl.load_policy(best, actor="avg")
     with pytest.raises(ConfigError, match=r"^load_policy: '.*free_translator.pt' holds no target actor"):
