@@ -1,7 +1,7 @@
 """Behaviour pins: seeded results that a refactor must reproduce digit for digit.
 
-- `pins/evaluate_tiny.json`: the results.json of every protocol (`evaluate.py experiment=all
-  evaluate=tiny`) over every shipped policy and the classical baselines.
+- `pins/evaluate_tiny.json`: the results.json of each of the paper's protocols (`evaluate.py evaluate=tiny`)
+  over every shipped policy and the classical baselines.
 - `pins/checkpoints.json`: fingerprints of the weights after short seeded training runs, one of the
   paper's method alone and one of a recipe with imitation (planner demonstrations, labels, BC, BC
   pretraining).
@@ -37,6 +37,13 @@ RUNS = {
         "collector.total_frames=384", "imitation.frames=128", "imitation.pretrain_updates=4",
         "imitation.bc_capacity=2000", "env.sensor_size=12", "env.max_steps=20"],
 }
+
+
+def _pinned_threads_env() -> dict:
+    """The subprocess's environment without the OMP_NUM_THREADS that tests/conftest.py gives xdist workers:
+    the pinned results were computed with torch's default thread count, and a convolution's float sums
+    differ in their last bits with another count."""
+    return {**{k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}, "RL_WARNINGS": "0"}
 
 
 def _compare_or_write(name: str, got):
@@ -90,10 +97,11 @@ def test_every_protocol_on_the_tiny_budget_reproduces_its_pinned_results(tmp_pat
 
     policies = mmtorchrl.list_pretrained() + BASELINES
     out = tmp_path / "eval"
-    p = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), "experiment=all", "evaluate=tiny",
+    pinned = "[policy_maps,steering,local,free_space,localization,channels,timed_arrival]"  # the paper's protocols
+    p = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), f"experiment={pinned}", "evaluate=tiny",
                         f"policies=[{','.join(policies)}]", "progress=false", "tensorboard=false",
                         f"hydra.run.dir={out}"], cwd=tmp_path, capture_output=True, text=True, timeout=1500,
-                       env=dict(os.environ, RL_WARNINGS="0"))
+                       env=_pinned_threads_env())
     assert p.returncode == 0, p.stderr[-3000:]
     got = {d.name: _clean(json.loads((d / "results.json").read_text())) for d in sorted(out.iterdir())
            if (d / "results.json").is_file()}
