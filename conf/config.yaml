@@ -42,6 +42,7 @@ train:
     window: 1.0           # timed arrival: width of that window in tau (eval/window_rate); keep it equal to
                           # evaluate.timed_arrival.window (conf/eval/evaluate/paper.yaml) to select for the protocol
     target_actor: true    # also evaluate the loss's target actor (eval_target/ in TensorBoard); best.pt = best of both
+    transport_runs: 32    # free space: eval/transport, motors run 20 tau towards (1000, 0) at each evaluation (0 = off)
   logger:                 # through TorchRL's loggers (mmtorchrl/agents/loggers.py)
     backend: tensorboard  # tensorboard: <run dir>/tb (train/, eval/, time/ scalars, config, hparams, policy map; what
                           # `python -m mmtorchrl.cli.runlog` and the learning curve read) | csv: <run dir>/csv/scalars/

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parent.parent
 TINY = ["env.num_envs=8", "env.max_steps=10", "collector.frames_per_batch=64", "collector.total_frames=256",
         "collector.updates_per_batch=2", "collector.warmup_transitions=64", "agent.batch_size=16",
         "replay.capacity=4000", "train.eval.every_frames=128", "train.eval.num_episodes=4",
-        "train.checkpoint.every_frames=128", "train.logger.progress=false", "agent.mlp_hidden=[32,32]"]
+        "train.checkpoint.every_frames=128", "train.logger.progress=false", "agent.mlp_hidden=[32,32]",
+        "train.eval.transport_runs=0"]
 
 
 def cfg(*overrides):

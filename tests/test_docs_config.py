@@ -208,6 +208,7 @@ def test_every_recipe_has_a_row():
     assert set(recipe_rows()) == set(options("experiment"))
 
 
+@pytest.mark.slow  # composes every recipe
 @pytest.mark.parametrize("recipe", options("experiment"))
 def test_recipe_row_lists_what_the_recipe_changes(composed, recipe):
     row = recipe_rows()[recipe]

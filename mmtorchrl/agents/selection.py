@@ -190,8 +190,9 @@ def make_selection(cfg, env, actor, final_distance: float) -> ModelSelection:
                                 float(e.max_distance) if e.max_distance else final_distance, seed=int(e.seed),
                                 min_distance=eval_min, window=float(e.get("window", 1.0)))
     probe = None
-    if eval_set is not None and env.world == "free_space" and env.task.name in ("navigation", "localization"):
-        probe = TransportProbe(lambda **kw: make_env(cfg, **kw), seed=int(e.seed) + 1)
+    runs = int(e.get("transport_runs", 0) or 0)
+    if runs and eval_set is not None and env.world == "free_space" and env.task.name in ("navigation", "localization"):
+        probe = TransportProbe(lambda **kw: make_env(cfg, **kw), seed=int(e.seed) + 1, runs=runs)
     return ModelSelection(eval_set, actor, criterion, env.task.terminates_on_arrival, bool(e.get("target_actor")),
                           probe)
 

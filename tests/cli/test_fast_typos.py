@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow  # each test starts train.py or evaluate.py
 
 
 @pytest.mark.parametrize("script,args,line", [

@@ -49,6 +49,7 @@ def test_the_stack_holds_the_single_maps_of_consecutive_seeds(maps):
     assert isinstance(one, ObstacleMap) and torch.equal(one.grid, singles[0].grid)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["numba", "torch"])
 def test_per_motor_map_physics_equals_single_map_physics_motor_by_motor(maps, backend):
     """The same Brownian kicks fed to a K-map step and to K single-map steps: bit-identical poses and

@@ -68,6 +68,7 @@ def test_channel_and_timed_reports():
     assert timed["timed_window"]["n"] == 16 and timed["timed_window"]["mean"] > 0.5  # the shipped policy is on time
 
 
+@pytest.mark.slow
 def test_a_finished_run_reports_in_at_most_12_lines_and_writes_summary_json(tmp_path):
     from mmtorchrl.agents.trainer import train
 
@@ -128,3 +129,16 @@ def test_sweep_table_lists_each_run_in_job_order(tmp_path):
     assert rows[3] == "| 1_b | 200 | 1.00 | 0.912 [0.902, 0.922] | 2.0 |" and rows[4] == "| 10_c | 300 | 1.00 | - | 2.0 |"
     with pytest.raises(ConfigError, match="no <run>/summary.json under"):
         table(tmp_path / "0_a")
+
+
+def test_training_evaluations_estimate_free_space_transport(tmp_path):
+    from mmtorchrl.agents.trainer import Trainer
+
+    tr = Trainer(cfg(*TINY, "train.logger.backend=none", "train.eval.transport_runs=4"), run_dir=tmp_path / "on")
+    tr.run()
+    evals = [h for h in tr.history if "eval/success_rate" in h]
+    assert evals and all(-1.0 <= h["eval/transport"] <= 1.0 and -1.0 <= h["eval_target/transport"] <= 1.0
+                         for h in evals)
+    assert tr.selection.probe.env.num_envs == 4 and tr.selection.probe.steps == 200
+    off = Trainer(cfg(*TINY, "train.logger.backend=none"), run_dir=tmp_path / "off")  # TINY: transport_runs=0
+    assert off.selection.probe is None
