@@ -20,7 +20,7 @@ import torch
 
 from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 from mmtorchrl.eval.protocols import PolicyEntry, Settings, make_env_for, motor_label
-from mmtorchrl.eval.stats import median_ci, proportion, summary
+from mmtorchrl.eval.stats import lower_median, median_ci, proportion, summary
 
 SEED = 2026  # the report's noise: distinct from train.eval.seed (12345) and evaluate.py's seed (0 + offsets)
 
@@ -81,9 +81,9 @@ def measure(policy, sizes: ReportSizes | None = None, device="cpu", backend="aut
                     record_every=None, stop_on_arrival=True, progress=False)
         fa = r["first_arrival"].numpy()
         never = fa != fa
-        times = torch.tensor(fa).nan_to_num(nan=math.inf)
+        times = torch.tensor(fa).nan_to_num(nan=math.inf)  # never arrived: +inf, so the median counts them
         lo, hi = median_ci(times)
-        med = float(times.sort().values[(len(times) - 1) // 2])
+        med = lower_median(times)
         arrived = summary(fa)  # the runs that arrived (what the optimum's mean is of)
         out["first_arrival"] = dict(median=med if math.isfinite(med) else None, ci95=[lo, hi], unit="tau",
                                     mean=arrived["mean"], mean_ci95=arrived["ci95"], runs=z.arrival_runs,
