@@ -205,6 +205,9 @@ def compose_config(args):
     if args.eval_episodes:
         cfg.train.eval.num_episodes = int(args.eval_episodes)
     cfg.train.threads = int(args.threads)
+    # each side's one (online) actor on the same evaluation set, and no other evaluation inside the timed run
+    cfg.train.eval.target_actor = False
+    cfg.train.eval.transport_runs = 0
     cfg.train.logger.backend = "none"
     cfg.train.logger.progress = False
     cfg.train.checkpoint.every_frames = 0

@@ -41,14 +41,14 @@ def list_pretrained() -> list:
     return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
 
 
-def check_policy_spec(spec) -> None:
+def check_policy_spec(spec, field: str = "policies") -> None:
     """A policy spec names a baseline (`parse_baseline`), an existing file or run dir, or a shipped policy;
-    anything else is a one-line ConfigError (what the file holds is checked when it is loaded)."""
+    anything else is a one-line ConfigError naming `field` (what the file holds is checked when it is loaded)."""
     spec = str(spec)
     if spec.startswith("baseline"):
         parse_baseline(spec)
     elif not Path(spec).exists() and spec not in list_pretrained():
-        raise ConfigError(f"policies: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
+        raise ConfigError(f"{field}: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
                           f"({', '.join(list_pretrained()) or 'none shipped'}) nor baseline[:kind][@motor[_R<r>]]")
 
 

@@ -241,8 +241,8 @@ def check_evaluate_names(composed) -> None:
     experiment_names(OmegaConf.to_container(experiment) if OmegaConf.is_config(experiment) else experiment)
     policies = composed.get("policies")
     if OmegaConf.is_list(policies):
-        for spec in policies:
-            check_policy_spec(spec)
+        for i, spec in enumerate(policies):
+            check_policy_spec(spec, f"policies[{i}]")
     generalisation = OmegaConf.select(composed, "evaluate.generalisation")
     if generalisation is not None:
         from mmtorchrl.eval.splits import check_settings

@@ -91,8 +91,5 @@ def check_settings(cfg) -> None:
     if clash:
         raise ConfigError(f"evaluate.generalisation.fixed: two maps would share the name {shown(clash[0])}; "
                           f"rename one of the files")
-    for spec in listed("channel_policies"):
-        try:
-            check_policy_spec(spec)
-        except ConfigError as exc:
-            raise ConfigError(f"evaluate.generalisation.channel_policies: {exc}") from None
+    for i, spec in enumerate(listed("channel_policies")):
+        check_policy_spec(spec, f"evaluate.generalisation.channel_policies[{i}]")

@@ -26,7 +26,7 @@ def test_csv_backend_writes_every_scalar_and_the_hparams_and_runlog_says_it_need
     assert _csv(scalars / "eval" / "success_rate.csv") == [(f, pytest.approx(v)) for f, v in evals] and len(evals) == 2
     losses = [(h["frames"], h["critic_loss"]) for h in s["history"] if "critic_loss" in h]
     assert losses and _csv(scalars / "train" / "critic_loss.csv") == [(f, pytest.approx(v)) for f, v in losses]
-    assert {p.parent.name for p in scalars.rglob("*.csv")} == {"train", "eval", "time", "hparam"}
+    assert {p.parent.name for p in scalars.rglob("*.csv")} == {"train", "eval", "eval_target", "time", "hparam"}
     assert _csv(scalars / "hparam" / "best_eval_success.csv") == [(256, pytest.approx(s["best_eval_success"]))]
     hparams = (tmp_path / "csv" / "texts" / "hparams0.txt").read_text().splitlines()
     assert "agent.lr_actor: 0.001" in hparams and "train.logger.backend: csv" in hparams

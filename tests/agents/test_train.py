@@ -74,7 +74,7 @@ def test_eval_target_actor_picks_best_of_both_and_leaves_training_alone(tmp_path
     from mmtorchrl.agents.checkpoint import export_policy, target_actor_weights
 
     over = ("train.eval.every_frames=64", "collector.total_frames=448")
-    a = train(cfg(*over, "train.logger.backend=none"), run_dir=tmp_path / "a")
+    a = train(cfg(*over, "train.logger.backend=none", "train.eval.target_actor=false"), run_dir=tmp_path / "a")
     b = train(cfg(*over, "train.eval.target_actor=true"), run_dir=tmp_path / "b")
     evals = [h for h in b["history"] if "eval/success_rate" in h]
     assert len(evals) == 7 and all("eval_target/success_rate" in h and "eval_target/return" in h for h in evals)

@@ -32,8 +32,9 @@ def test_full_control_free_space_learns_with_her(tmp_path):
 # evaluated every 6400 frames on targets up to 90a. Over seeds 0-5 (the multirun in
 # docs/TRAINING.md) HER's mean evaluation success over the six evaluations
 # is 0.48-0.68, without HER 0.04-0.34, the per-seed gap 0.20-0.64 (seed 0: 0.57 vs 0.31); HER's
-# best evaluation 1.00 in five seeds and 0.89 in one, without HER 0.06-0.70 (seed 0: 1.00 vs 0.58).
-SPARSE = ["train.curriculum.enabled=false", "train.curriculum.T_e=0.9", "env.min_target_distance=60",
+# best evaluation 1.00 in five seeds and 0.89 in one, without HER 0.06-0.70 (seed 0: 1.00 vs 0.58). All of it with
+# the recipes' pre-activation penalty 1e-3: at the default 0, HER's seed 0 reaches only 0.48 within this budget.
+SPARSE = ["agent.preact_l2=0.001", "train.curriculum.enabled=false", "train.curriculum.T_e=0.9", "env.min_target_distance=60",
           "train.eval.max_distance=90", "train.eval.every_frames=6400"]
 
 

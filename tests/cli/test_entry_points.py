@@ -16,7 +16,7 @@ CONF = str(ROOT / "conf")
 @pytest.mark.slow
 @pytest.mark.parametrize("script,override,line", [
     ("train.py", "agent.batch_size=0", "error: agent.batch_size: must be an integer >= 1, got 0"),
-    ("evaluate.py", "policies=[no_such_policy]", "error: policies[0]: load_policy: 'no_such_policy' is neither"),
+    ("evaluate.py", "policies=[no_such_policy]", "error: policies[0]: 'no_such_policy' is neither"),
     # an unknown config-group option: Hydra's own message is several lines (mmtorchrl.cli.check_overrides)
     ("train.py", "motor=hovercraft", "error: motor: unknown option 'hovercraft'; allowed: full_control, rotor, translator"),
     ("train.py", "-m motor=rotor,hovercraft", "error: motor: unknown option 'hovercraft'; allowed: full_control, rotor, translator"),

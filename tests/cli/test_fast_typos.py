@@ -15,7 +15,7 @@ pytestmark = pytest.mark.slow  # each test starts train.py or evaluate.py
     ("train.py", ["agent.batch_size=0"], "error: agent.batch_size: must be an integer >= 1, got 0"),
     ("evaluate.py", ["experiment=nope"], "error: experiment: unknown 'nope'; allowed: all, policy_maps,"),
     ("evaluate.py", ["experiment=[free_space,nope]"], "error: experiment: unknown 'nope'"),
-    ("evaluate.py", ["policies=[nope]"], "error: policies: 'nope' is neither a checkpoint file or run dir nor a "
+    ("evaluate.py", ["policies=[nope]"], "error: policies[0]: 'nope' is neither a checkpoint file or run dir nor a "
                                          "shipped policy"),
     ("evaluate.py", ["policies=[baseline:foo]"], "error: policy 'baseline:foo': unknown baseline kind"),
     ("evaluate.py", ["policies=[baseline@hovercraft]"], "error: policy 'baseline@hovercraft': unknown motor"),
