@@ -12,6 +12,7 @@ BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival",
                "generalisation")
 FAMILIES = ("obstacles", "porous", "maze", "channel")  # generated worlds (mmtorchrl/physics/generators.py)
+MIXED = "mixed"  # world.family of a stack of maps of every family in turn (world.maps >= 4)
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"  # the shipped policies, <name>.pt
 
 

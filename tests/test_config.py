@@ -66,7 +66,10 @@ EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")
                      and not f.startswith("_"))
 
 
-@pytest.mark.parametrize("name", EXPERIMENTS)
+QUICK = ("free_full_control", "square_full_control", "timed_translator")  # a task, a world, a motor each
+
+
+@pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow) for n in EXPERIMENTS])
 def test_every_experiment_composes_and_says_what_it_trains(name):
     """conf/experiment/<world>_<motor>[_R<r>]: the recipe of the shipped policy of that name."""
     import re

@@ -4,6 +4,7 @@
 name: random
 periodic: false
 family: obstacles   # obstacles (discs and rectangles) | porous (overlapping disc grains) | maze | channel (with obstacles)
+                    # | mixed (world.maps >= 4: map k of the k mod 4-th family of this list)
 height: 60          # pixels (1 px = 1a) across, along x
 width: 90           # pixels along y; the free path runs from the side y = 0 to y = width - 1
 porosity: 0.8       # free fraction of the area (of the channel's, for channel), in (0, 1)

@@ -10,6 +10,7 @@ import torch
 from mmtorchrl.config_rules import check_value, is_number
 from mmtorchrl.envs.world_names import WORLDS, is_map_path
 from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.names import FAMILIES, MIXED
 from mmtorchrl.physics.generators import MapSettings, generate_prepared, prepared
 from mmtorchrl.physics.maps import (
     CONTACT,
@@ -26,8 +27,8 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
                       options: dict | None = None) -> ObstacleMap | MapStack | None:
     """None for free space, else a prepared ObstacleMap. `options`: the settings of a generated
     world (world="random": mmtorchrl.physics.generators.MapSettings fields, and `maps`: K > 1 gives
-    a MapStack of the K maps of seeds seed .. seed + K - 1, motor i in map i % K); other worlds take
-    none."""
+    a MapStack of the K maps of seeds seed .. seed + K - 1, motor i in map i % K; family "mixed": map k
+    of family names.FAMILIES[k % 4]); other worlds take none."""
     if options and world != "random":
         raise ConfigError(f"world: {shown(world)} takes no settings (got {', '.join(sorted(options))}); only "
                           f"world=random is generated from them")
@@ -40,18 +41,38 @@ def make_obstacle_map(world: str, periodic: bool = False, sensor_size: int = 30,
     elif world == "cross_channel":
         grid = cross_channel(periodic)
     elif world == "random":
-        options = dict(options or {})
-        count = options.pop("maps", 1)
-        check_value("world.maps", count, "int>=1")
-        settings = MapSettings.from_options(options)
-        maps = [generated_map(dataclasses.replace(settings, seed=settings.seed + k), periodic, sensor_size, device)
-                for k in range(int(count))]
-        return maps[0] if len(maps) == 1 else MapStack.from_maps(maps)
+        return _generated_world(dict(options or {}), periodic, sensor_size, device)
     elif is_map_path(world):
         grid = load_map(world)
     else:
         raise ConfigError(f"world: unknown world {shown(world)}; allowed: {', '.join(WORLDS)} or a .png/.npy map path")
     return prepare_map(grid, periodic=periodic, sensor_size=sensor_size, device=device)
+
+
+def _generated_world(options: dict, periodic: bool, sensor_size: int, device) -> ObstacleMap | MapStack:
+    """world=random: the map of `options` (MapSettings fields), or with `maps` = K > 1 the MapStack of
+    the maps of seeds seed .. seed + K - 1 (family mixed: map k of family FAMILIES[k % 4]). Maps of
+    a smaller shape (a maze rounds its size to whole cells) are filled out with obstacle pixels, which
+    is what the outside of a map already is to the physics and the sensor."""
+    count = options.pop("maps", 1)
+    check_value("world.maps", count, "int>=1")
+    families = FAMILIES if options.get("family") == MIXED else None
+    if families and int(count) < len(families):
+        raise ConfigError(f"world.family: {MIXED} needs world.maps >= {len(families)} (a map of each family), "
+                          f"got world.maps = {count}")
+    settings = MapSettings.from_options({**options, "family": families[0]} if families else options)
+    maps = [generated_map(dataclasses.replace(settings, seed=settings.seed + k,
+                                              family=families[k % len(families)] if families else settings.family),
+                          periodic, sensor_size, device) for k in range(int(count))]
+    if len(maps) == 1:
+        return maps[0]
+    H, W = (max(m.grid.shape[i] for m in maps) for i in (0, 1))
+    for k, m in enumerate(maps):
+        if tuple(m.grid.shape) != (H, W):
+            grid = torch.ones(H, W, dtype=torch.uint8)
+            grid[:m.grid.shape[0], :m.grid.shape[1]] = m.grid.cpu()
+            maps[k] = prepared(grid, periodic=periodic, sensor_size=sensor_size).to(device)
+    return MapStack.from_maps(maps)
 
 
 @functools.lru_cache(maxsize=8)

@@ -31,10 +31,13 @@ import numpy as np
 import torch
 
 from mmtorchrl.errors import ConfigError, shown
-from mmtorchrl.names import FAMILIES
+from mmtorchrl.names import FAMILIES, MIXED
 from mmtorchrl.physics.maps import CONTACT, ObstacleMap, prepare_map
 
-MAX_DRAWS = 20
+# A channel with obstacles at the default settings is often blocked: 3 of the seeds 0-39 need more than 20
+# draws (up to ~50). Sub-stream i is the same whatever MAX_DRAWS is, so a map found within fewer draws
+# stays the same.
+MAX_DRAWS = 100
 EDGE = 4.0  # the region must come this close to the sides y = 0 and y = W - 1 (the nearest a motor fits is ~2)
 
 
@@ -57,7 +60,8 @@ class MapSettings:
             raise ConfigError(f"world.{field}: must be {allowed}, got {shown(getattr(self, field))}")
 
         if self.family not in FAMILIES:
-            raise ConfigError(f"world.family: unknown {shown(self.family)}; allowed: {', '.join(FAMILIES)}")
+            raise ConfigError(f"world.family: unknown {shown(self.family)}; allowed: {', '.join(FAMILIES)}, "
+                              f"{MIXED} (with world.maps >= {len(FAMILIES)})")
         for f in ("height", "width", "seed"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if f == "seed" else 8):

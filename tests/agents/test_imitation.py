@@ -296,6 +296,7 @@ SHIPPED_KEYS = {"frames": "collector.demo_frames", "demonstrator": "collector.de
                 "pretrain_updates": "agent.bc_pretrain_updates", "bc_capacity": "replay.bc_capacity"}
 
 
+@pytest.mark.slow
 def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
     """`python train.py experiment=<name>` retrains the shipped policy: every imitation setting that its
     file records is the recipe's imitation.* value (a setting a file does not record is off there:

@@ -42,10 +42,10 @@ def test_the_shipped_line_up_is_listed():
     assert set(NAMES) == line_up and len(NAMES) == 16  # the whole line-up, nothing missing
 
 
-SLOW = ("square_translator", "cross_translator")  # slowest down the channel: up to all 600 steps, > 5 s each
+QUICK = ("free_full_control", "free_rotor_R1", "free_translator", "square_rotor_R1")  # each motor type, and a map
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in NAMES])
+@pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow) for n in NAMES])
 def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
     policy = mmtorchrl.load_policy(name)
     cfg = _experiment(name)

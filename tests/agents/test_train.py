@@ -16,12 +16,12 @@ from mmtorchrl.envs import MotorEnv
 
 
 @pytest.mark.parametrize("overrides", [
-    [],
-    ["motor=translator", "task=localization"],
-    ["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"],
-    ["world=cross_channel", "agent.encoder=mlp_sensor"],
-    ["world=square_channel", "agent.encoder=cnn_small"],
-    ["task=timed_arrival", "agent=td3"],
+    [],  # the quick subset runs this one; the others add a motor, a world, an encoder or a loss each
+    pytest.param(["motor=translator", "task=localization"], marks=pytest.mark.slow),
+    pytest.param(["motor=rotor", "motor.R=5", "world=square_channel", "env.sensor_size=12"], marks=pytest.mark.slow),
+    pytest.param(["world=cross_channel", "agent.encoder=mlp_sensor"], marks=pytest.mark.slow),
+    pytest.param(["world=square_channel", "agent.encoder=cnn_small"], marks=pytest.mark.slow),
+    pytest.param(["task=timed_arrival", "agent=td3"], marks=pytest.mark.slow),
     pytest.param(["world=square_channel", "env.sensor_size=12"], marks=pytest.mark.slow),  # the paper's conv net
 ], ids=["full_control", "translator-localization", "rotor-square_channel", "cross_channel-mlp_sensor", "square_channel-cnn_small",
         "timed_arrival-td3", "square_channel-cnn"])
@@ -201,6 +201,7 @@ def test_resume_carries_on_in_the_original_run_dir_and_a_fresh_run_never_overwri
                      f"resume={mmtorchrl.agents.checkpoint.PRETRAINED_DIR / 'free_rotor_R1.pt'}"), run_dir=other)
 
 
+@pytest.mark.slow
 def test_resume_with_other_networks_or_loss_is_one_line_and_says_how_to_continue(tmp_path):
     """A resume whose config builds other networks (agent.mlp_hidden) or another loss (agent=td3), or
     another motor, R, lambda or sensor, is one line saying that resume= alone continues the run."""

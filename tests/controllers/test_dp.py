@@ -56,6 +56,7 @@ def test_noise_free_timed_full_control_arrives_in_the_window():
     assert ((first >= 1.0 - 1e-6) & (first <= 2.0 + 1e-6)).all(), first
 
 
+@pytest.mark.slow
 def test_prediction_matches_rollouts_with_noise():
     """What the table expects at the start is what its controller then does in the env, with fresh
     noise: the model (one env step per action and noise draw, read back on the grid) is the env's."""

@@ -49,6 +49,24 @@ def test_the_stack_holds_the_single_maps_of_consecutive_seeds(maps):
     assert isinstance(one, ObstacleMap) and torch.equal(one.grid, singles[0].grid)
 
 
+def test_a_mixed_stack_takes_the_families_in_turn():
+    """world.family=mixed: map k is the map of family FAMILIES[k % 4] and seed seed + k; fewer than four
+    maps cannot hold every family, a one-line error."""
+    from mmtorchrl.names import FAMILIES
+
+    size = dict(seed=11)
+    stack = make_obstacle_map("random", options={**size, "family": "mixed", "maps": 5})
+    assert len(stack) == 5
+    for k in range(5):
+        expected = generate_map(**{**size, "family": FAMILIES[k % 4], "seed": size["seed"] + k})
+        h, w = expected.shape  # a maze is a few pixels smaller: the rest of its stack slot is obstacle
+        assert np.array_equal(stack.grid[k, :h, :w].numpy(), expected), k
+        assert bool(stack.grid[k, h:].all()) and bool(stack.grid[k, :, w:].all())
+    assert stack.grid.shape[1:] == (60, 90) and stack.grid[2, :, 85:].all()  # the maze (k = 2) is filled out
+    with pytest.raises(ConfigError, match=r"^world.family: mixed needs world.maps >= 4 .*got world.maps = 3$"):
+        make_obstacle_map("random", options={**size, "family": "mixed", "maps": 3})
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["numba", "torch"])
 def test_per_motor_map_physics_equals_single_map_physics_motor_by_motor(maps, backend):

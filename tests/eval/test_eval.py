@@ -255,6 +255,7 @@ def test_blind_policy_in_a_channel_gets_a_note(capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_channel_first_passage_runs_the_same_100a_course_in_both_channels(tmp_path, monkeypatch):
     """The paper's Fig. 5f: 1000 runs (14,5,0) -> (14,105), square vs cross; the trajectory panels run to
     the paper's trajectory targets, (14,105) square and (14,115) cross."""

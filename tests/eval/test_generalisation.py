@@ -74,7 +74,8 @@ def test_chip_maps_are_their_drawings_and_have_a_free_path(name):
     ("evaluate.generalisation.fixed=[nowhere.png]", "evaluate.generalisation.fixed: unknown 'nowhere.png'"),
     ("evaluate.generalisation.fixed=[chip,chip]", "evaluate.generalisation.fixed: 'chip' is listed more than once"),
     ("evaluate.generalisation.fixed=[] evaluate.generalisation.families=[]", "families and fixed are both empty"),
-    ("evaluate.generalisation.channel_policies=[no_such_policy]", "evaluate.generalisation.channel_policies[0]: 'no_such_policy' is neither"),
+    ("evaluate.generalisation.channel_policies=[no_such_policy]",
+     "evaluate.generalisation.channel_policies[0]: 'no_such_policy' is neither"),
 ])
 def test_bad_settings_are_one_line_errors(override, words):
     with pytest.raises(ConfigError) as err:

@@ -131,6 +131,7 @@ def test_sweep_table_lists_each_run_in_job_order(tmp_path):
         table(tmp_path / "0_a")
 
 
+@pytest.mark.slow
 def test_training_evaluations_estimate_free_space_transport(tmp_path):
     from mmtorchrl.agents.trainer import Trainer
 

@@ -106,7 +106,7 @@ def test_vectorised_free_step_equals_reference_loop(motor):
     assert dth.abs().max() < 1e-12
 
 
-@pytest.mark.parametrize("make", [square_channel, cross_channel])
+@pytest.mark.parametrize("make", [square_channel, pytest.param(cross_channel, marks=pytest.mark.slow)])
 def test_channel_numba_equals_torch_with_same_noise(make):
     omap = prepare_map(make(), sensor_size=30)
     p = make_motor_params("full_control", lam=0.5)

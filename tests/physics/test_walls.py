@@ -29,8 +29,10 @@ def _check_valid(omap, pose):
         assert (d >= CONTACT - CONTACT_TOL - 1e-6).all(), d.min()
 
 
-@pytest.mark.parametrize("make", [square_channel, cross_channel], ids=["square", "cross"])
-@pytest.mark.parametrize("lam", [0.18, 1.0, 2.0])
+@pytest.mark.parametrize("make,lam", [  # the quick subset runs the first
+    (square_channel, 1.0), *(pytest.param(square_channel, lam, marks=pytest.mark.slow) for lam in (0.18, 2.0)),
+    *(pytest.param(cross_channel, lam, marks=pytest.mark.slow) for lam in (0.18, 1.0, 2.0)),
+], ids=["1.0-square", "0.18-square", "2.0-square", "0.18-cross", "1.0-cross", "2.0-cross"])
 def test_motors_driven_at_walls_stay_outside_obstacles(make, lam):
     """1000 motors x 100 control steps = 1e5 motor-steps, full speed with random steering, so
     motors keep hitting walls and obstacle corners (numba backend, the CPU default)."""
@@ -51,7 +53,8 @@ def test_motors_driven_at_walls_stay_outside_obstacles(make, lam):
     assert contacts > 1000  # the test really drove motors into the walls
 
 
-@pytest.mark.parametrize("lam", [0.18, pytest.param(2.0, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("lam", [0.18, 2.0])
 def test_torch_backend_also_keeps_motors_out(lam):
     omap = prepare_map(square_channel(), sensor_size=30)
     p = make_motor_params("rotor", R=1.0, lam=lam)
@@ -308,7 +311,7 @@ def test_a_kick_into_a_gap_narrower_than_the_motor_never_passes_it(backend):
 
 
 @pytest.mark.filterwarnings("ignore:world. the map's free space is split")
-@pytest.mark.parametrize("backend", ["torch", "numba"])
+@pytest.mark.parametrize("backend", [pytest.param("torch", marks=pytest.mark.slow), "numba"])  # torch: ~5 s each
 @pytest.mark.parametrize("wall", ["one_pixel", "two_pixel", "diagonal"])
 def test_oblique_kicks_never_end_beyond_a_wall(backend, wall):
     """Kicks of 1.3-9a in one substep at up to 1.5 rad either side of the wall's normal, from 2-3.6a off a
