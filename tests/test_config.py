@@ -71,16 +71,18 @@ QUICK = ("free_full_control", "square_full_control", "timed_translator")  # a ta
 
 @pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow) for n in EXPERIMENTS])
 def test_every_experiment_composes_and_says_what_it_trains(name):
-    """conf/experiment/<world>_<motor>[_R<r>]: the recipe of the shipped policy of that name."""
+    """conf/experiment/<world>_<motor>[_R<r>]: the recipe of the shipped policy of that name (world maps: the
+    generated maps of every family; its env built here from 4 of its maps, not 64, to keep the test short)."""
     import re
 
     from hydra.core.global_hydra import GlobalHydra
 
-    cfg = _cfg(f"experiment={name}", "env.num_envs=2")
-    world, motor, r = re.fullmatch(r"(free|square|cross|timed)_(full_control|rotor|translator)(?:_R(\d+))?",
+    cfg = _cfg(f"experiment={name}", "env.num_envs=2", *(["world.maps=4"] if name.startswith("maps_") else []))
+    world, motor, r = re.fullmatch(r"(free|square|cross|timed|maps)_(full_control|rotor|translator)(?:_R(\d+))?",
                                    name).groups()
     assert cfg.motor.name == motor and (r is None or cfg.motor.R == float(r))
-    assert cfg.world.name == {"free": "free_space", "timed": "free_space"}.get(world, f"{world}_channel")
+    assert cfg.world.name == {"free": "free_space", "timed": "free_space", "maps": "random"}.get(world, f"{world}_channel")
+    assert world != "maps" or cfg.world.family == "mixed"
     want = {"free": "localization", "timed": "timed_arrival"}.get(world, "navigation")
     assert cfg.task.name == ("navigation" if name == "free_translator" else want)
     env = make_env(cfg)

@@ -75,7 +75,7 @@ def _generated_world(options: dict, periodic: bool, sensor_size: int, device) ->
     return MapStack.from_maps(maps)
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=128)  # a training's env and evaluation env share the stack's maps
 def generated_map(settings: MapSettings, periodic: bool = False, sensor_size: int = 30, device="cpu") -> ObstacleMap:
     """The prepared ObstacleMap of a generated world, kept for the next env of the same settings (a
     pure function of them; an evaluation builds one env per map and controller)."""
