@@ -187,7 +187,8 @@ def lines(report: dict) -> list[str]:
     return out[:12]
 
 
-EXPERIMENT_OF = {"free_space": "free_space", "square_channel": "channels", "cross_channel": "channels"}
+EXPERIMENT_OF = {"free_space": "free_space", "square_channel": "channels", "cross_channel": "channels",
+                 "random": "generalisation"}  # generated maps: the held-out maps of every family
 
 
 def evaluate_command(meta: dict, run_dir: str) -> str | None:

@@ -143,3 +143,17 @@ def test_training_evaluations_estimate_free_space_transport(tmp_path):
     assert tr.selection.probe.env.num_envs == 4 and tr.selection.probe.steps == 200
     off = Trainer(cfg(*TINY, "train.logger.backend=none"), run_dir=tmp_path / "off")  # TINY: transport_runs=0
     assert off.selection.probe is None
+
+
+def test_the_next_evaluate_command_names_the_protocol_of_the_runs_world():
+    from mmtorchrl.eval.run_report import evaluate_command
+
+    def cmd(**meta):
+        return evaluate_command({"motor": "full_control", "task": "navigation", **meta}, "/r")
+
+    assert cmd(world="random") == \
+        "python evaluate.py experiment=generalisation policies='[/r/checkpoints/best.pt,baseline@full_control]'"
+    assert cmd(world="square_channel").startswith("python evaluate.py experiment=channels ")
+    assert cmd(world="free_space", task="timed_arrival").startswith("python evaluate.py experiment=timed_arrival ")
+    assert "baseline@rotor_R3]" in cmd(world="free_space", motor="rotor", R=3.0)
+    assert cmd(world="maps/maze.png") is None  # a map file of the user's own: no protocol runs in it
