@@ -32,6 +32,24 @@ def split_of(seed: int) -> str | None:
     return next((name for name, seeds in SPLITS.items() if int(seed) in seeds), None)
 
 
+def held_out_warning(world) -> str | None:
+    """A warning line when a training's generated maps (world=random: seeds world.seed .. world.seed +
+    world.maps - 1) reach into the validation or test split, whose maps the benchmark counts as unseen."""
+    if not hasattr(world, "get") or world.get("name") != "random":
+        return None
+    try:
+        first, count = int(world.get("seed", 0)), int(world.get("maps", 1))
+    except (TypeError, ValueError):
+        return None  # the range checks answer that
+    last = first + count - 1
+    hit = [name for name, seeds in SPLITS.items() if name != "train" and first <= seeds.stop - 1 and last >= seeds.start]
+    if not hit:
+        return None
+    span = " and ".join(f"{h} ({SPLITS[h].start}-{SPLITS[h].stop - 1})" for h in hit)
+    return (f"warning: world.seed {first} .. {last} trains on maps of the generalisation benchmark's "
+            f"{span} split{'s' if len(hit) > 1 else ''}; its figures for this policy are then not on unseen maps (training seeds: 0-9999)")
+
+
 def split_seeds(split: str, count: int) -> list:
     """The first `count` map seeds of `split` (one-line ConfigError beyond its size)."""
     if split not in SPLITS:
