@@ -18,7 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
 from mmtorchrl.cli.common import one_line_errors
-from mmtorchrl.cli.overrides import check_overrides, check_run_dir, resume_argv
+from mmtorchrl.cli.overrides import check_init_policy, check_overrides, check_run_dir, resume_argv
 from mmtorchrl.config_rules import TRAIN_RULES, check_config
 
 
@@ -61,6 +61,7 @@ if __name__ == "__main__":
     composed = check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
     if composed is not None:  # bad numbers answered before torch is imported
         one_line_errors(check_config)(composed, TRAIN_RULES)
+        one_line_errors(check_init_policy)(composed)
         from mmtorchrl.eval.splits import held_out_warning
 
         if held_out_warning(composed.get("world")):

@@ -42,7 +42,7 @@ def list_pretrained() -> list:
     return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
 
 
-def check_policy_spec(spec, field: str = "policies") -> None:
+def check_policy_spec(spec, field: str = "policies", baselines: bool = True) -> None:
     """A policy spec names a baseline (`parse_baseline`), an existing file or run dir, or a shipped policy;
     anything else is a one-line ConfigError naming `field` (what the file holds is checked when it is loaded)."""
     spec = str(spec)
@@ -50,7 +50,8 @@ def check_policy_spec(spec, field: str = "policies") -> None:
         parse_baseline(spec)
     elif not Path(spec).exists() and spec not in list_pretrained():
         raise ConfigError(f"{field}: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
-                          f"({', '.join(list_pretrained()) or 'none shipped'}) nor baseline[:kind][@motor[_R<r>]]")
+                          f"({', '.join(list_pretrained()) or 'none shipped'})"
+                          + (" nor baseline[:kind][@motor[_R<r>]]" if baselines else ""))
 
 
 def experiment_names(experiment) -> list:

@@ -15,6 +15,8 @@ lr_critic: 1.0e-3      # Adam learning rate of the critic (Table 1: 2.5e-4)
 preact_l2: 0.0         # weight of the actor's mean squared pre-activation (tanh/sigmoid input) in its loss; 0 = off
                        # (free space: 0 lets v' saturate at full speed, transport 0.91 vs 0.86 v_max with 1e-3, docs/TRAINING.md)
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
+init_policy: null      # a shipped policy, a policy/checkpoint file or a run dir: the actor starts from its weights
+                       # (fine-tuning; the same network needed), the critic and optimisers afresh; null = from scratch
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)
   theta: 0.15          # mean reversion speed (Table 1)

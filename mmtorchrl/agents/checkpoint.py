@@ -290,6 +290,27 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
     return policy
 
 
+def init_actor(actor: TensorDictModule, net: NetConfig, spec) -> None:
+    """agent.init_policy: start `actor` from the weights of a shipped policy, a policy or checkpoint file
+    or a run (load_policy's `path_or_name`; a run or best.pt gives its best actor), e.g. to fine-tune a
+    channel policy on a map of one's own. The networks must be the same (motor, sensor size, encoder and
+    sizes, inputs); a mirror-symmetric policy's weights start an ordinary actor, and the memory layout
+    (channels_last) does not matter. The critic and the optimisers start afresh."""
+    try:
+        policy = load_policy(spec)
+    except ConfigError as exc:
+        raise ConfigError(f"agent.init_policy: {str(exc).removeprefix('load_policy: ')}") from None
+    theirs, ours = policy.net.to_dict(), net.to_dict()
+    differ = [k for k in ours if k not in ("mirror", "channels_last") and theirs.get(k) != ours[k]]
+    if differ:
+        k = differ[0]
+        raise ConfigError(f"agent.init_policy: {str(spec)!r} has {k} = {theirs.get(k)!r}, this run's network "
+                          f"{k} = {ours[k]!r}" + (f" (and {', '.join(differ[1:])})" if differ[1:] else "")
+                          + "; set this run's to match, or train from scratch (agent.init_policy=null)")
+    with torch.no_grad():
+        actor.module.load_state_dict(policy.module.state_dict())
+
+
 ACTORS = ("online", "target", "best")
 _TARGET_ACTOR = "target_actor_network_params.module."
 

@@ -20,6 +20,7 @@ import torch
 from omegaconf import OmegaConf
 
 from mmtorchrl.agents.checkpoint import (
+    init_actor,
     load_checkpoint,
     load_replay_state,
     remove_stale_temporaries,
@@ -112,6 +113,8 @@ class Trainer:
         self.train_env = make_train_env(self.env)
         self.net = make_net_config(cfg, self.env)
         self.actor, self.critic = make_actor_critic(self.net, self.device)
+        if cfg.agent.get("init_policy"):  # before the loss copies the actor into its target
+            init_actor(self.actor, self.net, cfg.agent.init_policy)
         self.explore, self.ou = make_exploration_policy(cfg, self.actor, self.train_env.action_spec, self.device)
         self.loss, self.target_updater = make_loss(cfg, self.actor, self.critic, self.train_env.action_spec)
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from mmtorchrl.envs.world_names import is_map_path
-from mmtorchrl.errors import shown
+from mmtorchrl.errors import ConfigError, shown
 
 
 def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None):
@@ -228,6 +228,22 @@ def resume_argv(argv: list[str]) -> list[str]:
     if run_dir is not None and ("hydra.run.dir", None) not in mine:
         merged += [f"hydra.run.dir={run_dir}", "hydra.output_subdir=null"]
     return flags + merged
+
+
+def check_init_policy(composed) -> None:
+    """agent.init_policy names a policy file, a run or a shipped policy (names.check_policy_spec), not a
+    classical controller; what the file holds is checked when the trainer loads it."""
+    from omegaconf import OmegaConf
+
+    from mmtorchrl.names import check_policy_spec
+
+    spec = OmegaConf.select(composed, "agent.init_policy")
+    if spec is None:
+        return
+    if str(spec).startswith("baseline"):
+        raise ConfigError(f"agent.init_policy: {shown(spec)} is a classical controller, which has no weights; "
+                          f"name a shipped policy, a policy or checkpoint file or a run dir")
+    check_policy_spec(spec, "agent.init_policy", baselines=False)
 
 
 def check_evaluate_names(composed) -> None:
