@@ -47,6 +47,10 @@ def rows(results: dict) -> list[list[str]]:
                         extras.append(f"{k} {_interval(s[k], 1, 100.0)}%")
                 if "median" in s and s["median"] is not None:
                     extras.append(f"median {s['median']:.2f}")
+                vs = s.get("vs_planner")
+                if isinstance(vs, dict) and vs.get("n"):  # generalisation: time relative to the full-map planner
+                    extras.append(f"vs {s.get('planner', 'planner')}: {_interval(vs, 2)}x per pair, "
+                                  f"ratio of means {vs['ratio_of_means']:.2f}x ({vs['n']} pairs)")
                 if s.get("missing") and s.get("mean_capped") is not None:  # first arrivals with runs that never arrived
                     all_runs = "–" if s.get("median_all") is None else f"{s['median_all']:.2f}"
                     extras.append(f"all runs (never = {s['cap']:g}): mean ≥ {s['mean_capped']:.2f}, median {all_runs}")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -132,3 +133,16 @@ def test_the_added_planner_is_drawn_as_a_classical_controller():
 
     assert line_style("rotor R=1 (planner)") == line_style("rotor R=1 (baseline)")
     assert line_style("rotor R=1 (planner)") != line_style("rotor R=1 (square_rotor_R1)")
+
+
+def test_the_results_table_shows_the_time_relative_to_the_planner():
+    from mmtorchrl.eval.protocols import vs_planner
+    from mmtorchrl.eval.stats import arrival_summary
+    from mmtorchrl.eval.tables import rows
+
+    nan = float("nan")
+    times, planner = torch.tensor([2.0, 3.0, nan, 4.0]), torch.tensor([1.0, 2.0, 2.0, nan])
+    s = arrival_summary(times, 10.0, unit="tau", planner="planner@full_control", vs_planner=vs_planner(times, planner))
+    assert s["vs_planner"]["n"] == 2 and s["vs_planner"]["ratio_of_means"] == pytest.approx(5.0 / 3.0)
+    (row,) = rows({"figures": {"generalisation_maze": {"policy": s}}})
+    assert "vs planner@full_control: 1.75 [" in row[4] and "ratio of means 1.67x (2 pairs)" in row[4]
