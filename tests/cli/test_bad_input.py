@@ -81,6 +81,7 @@ TRAIN_KINDS, EVALUATE_KINDS = _kinds()
 EXCLUDED = {
     "resume": "a checkpoint path: checkpoint (.pt) loading has its own tests (tests/agents/test_checkpoint_safety.py)",
     "train.logger.project": "a name (wandb's project, mlflow's experiment): any value is one",
+    "agent.init_policy": "a policy spec, like resume a path: tests/agents/test_init_policy.py",
 }
 
 UNICODE = ["'π'", "'ü'", "'🚀'"]  # quoted: unquoted, they are malformed overrides (MALFORMED below)

@@ -13,6 +13,8 @@ pytestmark = pytest.mark.slow  # each test starts train.py or evaluate.py
 @pytest.mark.parametrize("script,args,line", [
     ("train.py", ["motor=hovercraft"], "error: motor: unknown option 'hovercraft'"),
     ("train.py", ["agent.batch_size=0"], "error: agent.batch_size: must be an integer >= 1, got 0"),
+    ("train.py", ["agent.init_policy=nope"], "error: agent.init_policy: 'nope' is neither a checkpoint file"),
+    ("train.py", ["agent.init_policy=baseline@rotor"], "error: agent.init_policy: 'baseline@rotor' is a classical"),
     ("evaluate.py", ["experiment=nope"], "error: experiment: unknown 'nope'; allowed: all, policy_maps,"),
     ("evaluate.py", ["experiment=[free_space,nope]"], "error: experiment: unknown 'nope'"),
     ("evaluate.py", ["policies=[nope]"], "error: policies[0]: 'nope' is neither a checkpoint file or run dir nor a "
