@@ -60,8 +60,8 @@ def main(cfg):
 if __name__ == "__main__":
     composed = check_overrides(os.path.join(os.path.dirname(os.path.abspath(__file__)), "conf"), "config")
     if composed is not None:  # bad numbers answered before torch is imported
+        one_line_errors(check_init_policy)(composed)  # before check_config, whose last checks load torch
         one_line_errors(check_config)(composed, TRAIN_RULES)
-        one_line_errors(check_init_policy)(composed)
         from mmtorchrl.eval.splits import held_out_warning
 
         if held_out_warning(composed.get("world")):
