@@ -16,3 +16,5 @@ collector:
 train:
   eval:
     target_actor: true    # best.pt is the best evaluation of either actor (online or the Polyak-averaged target)
+ship:
+  actor: best             # of best.pt: the actor whose evaluation won it, as evaluate.py measures a best.pt

@@ -18,3 +18,5 @@ train:
     target_actor: true    # best.pt is the best evaluation of either actor (online or the Polyak-averaged target)
 motor:
   R: 1.0
+ship:
+  actor: best             # of best.pt: the actor whose evaluation won it, as evaluate.py measures a best.pt

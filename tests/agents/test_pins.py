@@ -95,7 +95,8 @@ def _clean(x):
 def test_every_protocol_on_the_tiny_budget_reproduces_its_pinned_results(tmp_path):
     import mmtorchrl
 
-    policies = mmtorchrl.list_pretrained() + BASELINES
+    # the paper's line-up (free_, square_, cross_, timed_); the generalists (maps_) have their own tests
+    policies = [n for n in mmtorchrl.list_pretrained() if not n.startswith("maps_")] + BASELINES
     out = tmp_path / "eval"
     pinned = "[policy_maps,steering,local,free_space,localization,channels,timed_arrival]"  # the paper's protocols
     p = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), f"experiment={pinned}", "evaluate=tiny",

@@ -39,7 +39,8 @@ def test_the_shipped_line_up_is_listed():
     line_up = {f"{w}_{m}" for w in ("free", "square", "cross", "timed") for m in ("full_control", "translator")}
     line_up |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
                "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
-    assert set(NAMES) == line_up and len(NAMES) == 16  # the whole line-up, nothing missing
+    line_up |= {"maps_full_control"}  # the generalist, trained on generated maps
+    assert set(NAMES) == line_up and len(NAMES) == 17  # the whole line-up, nothing missing
 
 
 QUICK = ("free_full_control", "free_rotor_R1", "free_translator", "square_rotor_R1")  # each motor type, and a map
@@ -74,10 +75,11 @@ def test_shipped_policy_loads_matches_its_recipe_and_clears_a_floor(name):
         td, _ = _rollout(env, policy, torch.zeros(3), torch.tensor([1000.0, 0.0]), 100)
         transport = td["pose"][:, 0].mean().item() / (100 * T_C * V_MAX)
         assert transport >= TRANSPORT_FLOOR[motor], transport
-    else:
-        env = MotorEnv(motor, R=R, world=m["world"], num_envs=64, max_steps=None, seed=1)
+    else:  # a channel policy in its channel; a generalist (world random) in the square channel, which it never saw
+        world = "square_channel" if m["world"] == "random" else m["world"]
+        env = MotorEnv(motor, R=R, world=world, num_envs=64, max_steps=None, seed=1)
         policy.check_env(env)
-        goal = torch.tensor([14.0, 105.0 if m["world"] == "square_channel" else 115.0])
+        goal = torch.tensor([14.0, 105.0 if world == "square_channel" else 115.0])
         _, first = _rollout(env, policy, torch.tensor([14.0, 5.0, math.pi / 2]), goal, 600)
         arrived = (~torch.isnan(first)).float().mean().item()
         assert arrived >= CHANNEL_ARRIVED_FLOOR[motor], arrived
