@@ -110,4 +110,8 @@ def check_settings(cfg) -> None:
         raise ConfigError(f"evaluate.generalisation.fixed: two maps would share the name {shown(clash[0])}; "
                           f"rename one of the files")
     for i, spec in enumerate(listed("channel_policies")):
-        check_policy_spec(spec, f"evaluate.generalisation.channel_policies[{i}]")
+        field = f"evaluate.generalisation.channel_policies[{i}]"
+        try:
+            check_policy_spec(spec, field)
+        except ConfigError as exc:  # a baseline's own message names the policy, not the field
+            raise ConfigError(str(exc) if str(exc).startswith(field) else f"{field}: {exc}") from None
