@@ -64,8 +64,9 @@ if __name__ == "__main__":
         one_line_errors(check_config)(composed, TRAIN_RULES)
         from mmtorchrl.eval.splits import held_out_warning
 
-        if held_out_warning(composed.get("world")):
-            print(held_out_warning(composed.get("world")), file=sys.stderr)
+        warning = held_out_warning(composed.get("world"))
+        if warning:
+            print(warning, file=sys.stderr)
     check_run_dir()  # before Hydra writes .hydra/ into a run dir that is not ours
     sys.argv[1:] = one_line_errors(resume_argv)(sys.argv[1:])  # resume=<run>: the run's own overrides, then these
     main()

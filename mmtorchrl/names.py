@@ -44,8 +44,12 @@ def list_pretrained() -> list:
 
 def check_policy_spec(spec, field: str = "policies", baselines: bool = True) -> None:
     """A policy spec names a baseline (`parse_baseline`), an existing file or run dir, or a shipped policy;
-    anything else is a one-line ConfigError naming `field` (what the file holds is checked when it is loaded)."""
+    anything else is a one-line ConfigError naming `field` (what the file holds is checked when it is loaded).
+    With baselines=False (a spec whose weights are wanted) a baseline is refused too."""
     spec = str(spec)
+    if spec.startswith("baseline") and not baselines:
+        raise ConfigError(f"{field}: {shown(spec)} is a classical controller, which has no weights; "
+                          f"name a shipped policy, a policy or checkpoint file or a run dir")
     if spec.startswith("baseline"):
         parse_baseline(spec)
     elif not Path(spec).exists() and spec not in list_pretrained():

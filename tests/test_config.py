@@ -61,7 +61,7 @@ def test_bad_config_values_through_make_env(override, field):
     assert str(info.value).startswith(field) and "\n" not in str(info.value)
 
 
-# recipes; _base.yaml, _channel.yaml and _planner_bc.yaml hold what several recipes share
+# recipes; _base.yaml, _channel.yaml, _planner_bc.yaml and _maps.yaml hold what several recipes share
 EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml")
                      and not f.startswith("_"))
 

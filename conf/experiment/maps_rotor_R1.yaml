@@ -1,22 +1,8 @@
 # @package _global_
-# Generalist: rotor R=1 on generated maps of every family, navigation: a controller for maps it has never seen
-# (evaluate.py experiment=generalisation runs it on the held-out test maps, the channels and the chip maps)
+# Shipped policy mmtorchrl/pretrained/maps_rotor_R1.pt: the rotor R=1 generalist (generated maps, navigation)
 #   python train.py experiment=maps_rotor_R1
 defaults:
-  - _channel              # cnn_small encoder, 200-step episodes, the slower curriculum (T_d 3000)
+  - _maps                 # 64 generated maps of every family, TD3, the channels' settings, 400k frames
   - override /motor: rotor
-  - override /world: random
-  - override /task: navigation
-  - override /agent: td3
-world:
-  family: mixed           # obstacles, porous, maze, channel in turn
-  maps: 64                # seeds 0-63 of the training split (mmtorchrl/eval/splits.py): one map per motor of the batch
-collector:
-  total_frames: 400000
-train:
-  eval:
-    target_actor: true    # best.pt is the best evaluation of either actor (online or the Polyak-averaged target)
 motor:
   R: 1.0
-ship:
-  actor: best             # of best.pt: the actor whose evaluation won it, as evaluate.py measures a best.pt

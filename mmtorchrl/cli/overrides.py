@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from mmtorchrl.envs.world_names import is_map_path
-from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.errors import shown
 
 
 def check_overrides(config_dir: str, config_name: str, argv: list[str] | None = None):
@@ -238,12 +238,8 @@ def check_init_policy(composed) -> None:
     from mmtorchrl.names import check_policy_spec
 
     spec = OmegaConf.select(composed, "agent.init_policy")
-    if spec is None:
-        return
-    if str(spec).startswith("baseline"):
-        raise ConfigError(f"agent.init_policy: {shown(spec)} is a classical controller, which has no weights; "
-                          f"name a shipped policy, a policy or checkpoint file or a run dir")
-    check_policy_spec(spec, "agent.init_policy", baselines=False)
+    if spec is not None:
+        check_policy_spec(spec, "agent.init_policy", baselines=False)
 
 
 def check_evaluate_names(composed) -> None:
