@@ -1,9 +1,9 @@
 # @package _global_
-# Shared by the generalist recipes (maps_full_control, maps_rotor_R1; not a recipe itself): one policy for maps it
-# has never seen, trained on generated maps of every family (evaluate.py experiment=generalisation runs it on the
-# held-out test maps, the channels and the chip maps).
+# Shared by the generalist recipes (maps_full_control, maps_rotor_R1, maps_translator; not a recipe itself): one
+# policy for maps it has never seen, trained on generated maps of every family (evaluate.py experiment=generalisation
+# runs it on the held-out test maps, the channels and the chip maps). The recipe lists _channel (full-control, rotor)
+# or _base (translator: its own 500-step episodes and curriculum) before this file.
 defaults:
-  - _channel              # cnn_small encoder, 200-step episodes, the slower curriculum (T_d 3000)
   - override /world: random
   - override /task: navigation
   - override /agent: td3

@@ -41,10 +41,9 @@ from mmtorchrl.controllers.steering import (
 )
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.names import BASELINE_KINDS, MOTOR_TYPES, parse_baseline
+from mmtorchrl.physics.motors import ACTION_DIMS
 
 DESCENT_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)  # v' the descent rule tries
-
-
 
 
 class BaselinePolicy(torch.nn.Module):
@@ -152,8 +151,10 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     check_given(BaselineParams, params, "baseline")
     maps = getattr(env.prepared_map, "maps", None)  # a MapStack: one generated map per motor
     if maps is not None and len(maps) > 1:
-        raise ConfigError(f"world.maps: the classical controllers (imitation, baselines) read one map, the env has "
-                          f"{len(maps)}; allowed: world.maps=1 with them")
+        if kind == "dp":
+            raise ConfigError(f"world.maps: the channel DP solves one channel, the env has {len(maps)} maps; allowed "
+                              f"there: the other baseline kinds ({', '.join(k for k in BASELINE_KINDS if k != 'dp')})")
+        return PerMapBaseline(env, kind, replace(BaselineParams(), **params))
     if kind == "dp" and env.prepared_map is not None:
         from mmtorchrl.controllers.dp_channel import ChannelDPSettings, ChannelHybridPolicy
 
@@ -168,3 +169,40 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
         fallback = BaselinePolicy(env, "steer", replace(BaselineParams(), **params))
         return DPPolicy(env, fallback, dp_settings)
     return BaselinePolicy(env, kind, replace(BaselineParams(), **params))
+
+
+class _OneMapView:
+    """What a BaselinePolicy reads of an env, with one map of its MapStack as the world."""
+
+    def __init__(self, env, omap):
+        self.motor, self.params, self.task, self.backend, self.meta = env.motor, env.params, env.task, env.backend, env.meta
+        self.prepared_map = omap
+
+
+class PerMapBaseline(torch.nn.Module):
+    """A baseline in an env whose motors each live in their own map (world.maps > 1): one
+    BaselinePolicy per map of the MapStack (the planner reads that map only), each acting on the
+    motors of its map. Called with the env's whole batch, rows in motor order."""
+
+    def __init__(self, env, kind: str, params: BaselineParams):
+        super().__init__()
+        self.index = env.map_index
+        self.policies = torch.nn.ModuleList(BaselinePolicy(_OneMapView(env, m), kind, params)
+                                            for m in env.prepared_map.maps)
+        self.rows = [torch.nonzero(self.index == k).squeeze(-1) for k in range(len(self.policies))]
+        self.motor = env.motor
+        self.meta = dict(self.policies[0].meta, maps=len(self.policies))
+
+    def forward(self, td):
+        n = td.batch_size[0] if td.batch_dims else 0
+        if td.batch_dims != 1 or n != self.index.numel():
+            raise ConfigError(f"baseline: with world.maps > 1 it acts on the env's whole batch of {self.index.numel()} "
+                              f"motors (each in its own map); got a batch of {tuple(td.batch_size)}")
+        keys = [k for k in ("pose", "desired_goal", "time") if k in td.keys()]
+        pose = td.get("pose")
+        action = torch.empty(n, ACTION_DIMS[self.motor], dtype=pose.dtype, device=pose.device)
+        for rows, policy in zip(self.rows, self.policies):
+            if rows.numel():
+                action[rows] = policy(td.select(*keys)[rows]).get("action")
+        td.set("action", action)
+        return td

@@ -249,10 +249,43 @@ def test_the_benchmark_times_one_map_and_per_motor_maps():
     assert [r[0] for r in rows] == ["random", "random:2"] and all(min(r[2:]) > 0 for r in rows)
 
 
-def test_classical_controllers_refuse_several_maps_in_one_line():
+@pytest.mark.parametrize("motor", ["full_control", "translator"])
+def test_a_planner_in_a_stack_acts_as_the_planner_of_each_motors_own_map(motor):
+    """A baseline with world.maps > 1 is one planner per map: on a stack env's batch it gives, motor by motor,
+    the action the planner of a single-map env gives for the same pose and goal (the translator's descent rule
+    steps each motor through its own map's physics), and driving the stack it reaches the goals."""
+    from mmtorchrl.controllers.baselines import make_baseline
+
+    n, k_maps = 6, 2
+    kw = dict(motor=motor, max_steps=None, backend="numba")
+    env = MotorEnv(world="random", num_envs=n, world_options={**MAZE, "maps": k_maps}, seed=3, **kw)
+    planner = make_baseline(env, "planner")
+    assert planner.meta["maps"] == k_maps
+    td = env.reset()
+    action = planner(td.clone()).get("action")
+    for k in range(k_maps):
+        rows = env.map_index == k
+        one = MotorEnv(world="random", num_envs=int(rows.sum()), world_options={**MAZE, "seed": MAZE["seed"] + k}, **kw)
+        start = TensorDict(pose=td["pose"][rows], desired_goal=td["desired_goal"][rows], batch_size=[int(rows.sum())])
+        assert torch.equal(make_baseline(one, "planner")(one.reset(start)).get("action"), action[rows])
+    if motor == "full_control":  # the planner arrives in every maze of the stack (the translator is too slow here)
+        arrived = torch.zeros(n, dtype=torch.bool)
+        for _ in range(400):
+            td = env.step(planner(td))["next"]
+            arrived |= td["terminated"].reshape(-1)
+            if bool(arrived.all()):
+                break
+        assert bool(arrived.all()), arrived
+
+
+def test_the_classical_controllers_refuse_a_wrong_batch_and_the_channel_dp_in_a_stack():
     from mmtorchrl.controllers.baselines import make_baseline
 
     env = MotorEnv("full_control", num_envs=4, world="random", world_options={"maps": 2}, seed=0)
-    with pytest.raises(ConfigError, match=r"^world.maps: the classical controllers \(imitation, baselines\) read one "
-                                          r"map, the env has 2; allowed: world.maps=1 with them$"):
-        make_baseline(env, "planner")
+    with pytest.raises(ConfigError, match=r"^world.maps: the channel DP solves one channel, the env has 2 maps; "
+                                          r"allowed there: the other baseline kinds \(auto, "):
+        make_baseline(env, "dp")
+    planner = make_baseline(env, "planner")
+    with pytest.raises(ConfigError, match=r"^baseline: with world.maps > 1 it acts on the env's whole batch of 4 "
+                                          r"motors \(each in its own map\); got a batch of \(2,\)$"):
+        planner(env.reset()[:2])
