@@ -35,6 +35,8 @@ train:
     every_frames: 50000   # evaluate every this many frames (0 = only at the end); always at the end
     num_episodes: 100     # size of the evaluation set (0 = no evaluation)
     seed: 12345           # seed of the evaluation set and of its Brownian noise
+    maps_seed: null       # world=random: the evaluation set's generated maps are seeds maps_seed .. + world.maps - 1
+                          # (null: the training maps; the generalist recipes: 10000, the validation split)
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
     min_distance: null    # smallest start-target distance; null = the arrival threshold (= max_distance: one fixed distance)
     criterion: success    # best.pt: success (ties: faster mean arrival) | window (timed arrival: the fraction arriving

@@ -64,6 +64,7 @@ TRAIN_RULES = {
     "train.threads": "int>=1|null",
     "train.curriculum.T_s": ">0", "train.curriculum.T_e": ">0", "train.curriculum.T_d": ">0",
     "train.eval.every_frames": "int>=0", "train.eval.num_episodes": "int>=0", "train.eval.seed": "int>=0",
+    "train.eval.maps_seed": "int>=0|null",
     "train.eval.max_distance": ">0|null", "train.eval.min_distance": ">0|null",
     "train.eval.criterion": ("success", "window"), "train.eval.window": ">0",
     "train.checkpoint.every_frames": "int>=0",

@@ -185,8 +185,16 @@ def make_selection(cfg, env, actor, final_distance: float) -> ModelSelection:
                           f"allowed here: success")
     eval_min = min_distance_or_threshold("train.eval.min_distance", e.get("min_distance"), env.task.threshold)
     eval_set = None
+    eval_env = lambda **kw: make_env(cfg, **kw)  # noqa: E731
+    maps_seed = e.get("maps_seed")
+    if maps_seed is not None:  # generated maps: the evaluation set's maps are maps_seed .. maps_seed + world.maps - 1
+        if env.world != "random":
+            raise ConfigError(f"train.eval.maps_seed: sets the evaluation's generated maps, for world=random; got "
+                              f"world={env.world}; allowed there: null")
+        options = dict(env.world_options, seed=int(maps_seed))
+        eval_env = lambda **kw: make_env(cfg, world_options=options, **kw)  # noqa: E731
     if int(e.num_episodes) > 0:
-        eval_set = FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes),
+        eval_set = FixedEvalSet(eval_env, int(e.num_episodes),
                                 float(e.max_distance) if e.max_distance else final_distance, seed=int(e.seed),
                                 min_distance=eval_min, window=float(e.get("window", 1.0)))
     probe = None

@@ -32,6 +32,8 @@ def _cfg(*overrides):
     ("train.logger.progress=off", "train.logger.progress", "true or false"),
     ("train.eval.target_actor=both", "train.eval.target_actor", "true or false"),
     ("ship.actor=ema", "ship.actor", "allowed: online, target, best"),
+    ("train.eval.maps_seed=-3", "train.eval.maps_seed", "an integer >= 0 or null"),
+    ("train.eval.maps_seed=10000", "train.eval.maps_seed", "allowed there: null"),  # free space has no maps
 ])
 def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp_path):
     from mmtorchrl.agents.trainer import Trainer
@@ -41,3 +43,24 @@ def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp
     msg = str(info.value)
     assert "\n" not in msg and msg.startswith(field + ":") and allowed in msg, msg
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_the_evaluation_set_runs_on_the_maps_of_train_eval_maps_seed():
+    """train.eval.maps_seed: best.pt is chosen on other generated maps than the training ones (the generalist
+    recipes: the validation split's), one map per evaluation motor in turn, as training spreads its motors."""
+    from mmtorchrl.agents.selection import make_selection
+    from mmtorchrl.envs.factory import make_env
+
+    opts = ["world=random", "world.maps=2", "world.height=30", "world.width=40", "env.num_envs=2",
+            "train.eval.num_episodes=4"]
+    for seed in (None, 10000):
+        cfg = _cfg(*opts, *([f"train.eval.maps_seed={seed}"] if seed is not None else []))
+        env = make_env(cfg)
+        eval_env = make_selection(cfg, env, None, 10.0).eval_set.env
+        first = 0 if seed is None else seed
+        want = [make_env(cfg, world_options=dict(env.world_options, seed=first + k, maps=1)).obstacle_map
+                for k in range(2)]
+        assert eval_env.obstacle_map.shape[0] == 2 and eval_env.map_index.tolist() == [0, 1, 0, 1]
+        for k in range(2):
+            assert (eval_env.obstacle_map[k] == want[k]).all()
+        assert seed is None or not (eval_env.obstacle_map[0] == env.obstacle_map[0]).all()
