@@ -152,6 +152,10 @@ class Trainer:
         batches = self._batches(total - self.frames)
         self.interrupted = False
         stream = StopRequests(self).iterate(batches)
+        if self.frames == 0 and cfg.agent.get("init_policy") and self.selection.eval_set is not None:
+            rec = {"frames": 0, **self._evaluate(log)}  # the starting policy: best.pt is never worse than it
+            self.history.append(rec)
+            log.scalars(rec, 0)
         t0 = time.perf_counter()
         try:
             for is_demo, batch in stream:

@@ -35,3 +35,19 @@ def test_a_policy_of_another_network_is_one_line_naming_the_field(tmp_path):
                           "'full_control'") and "\n" not in msg
     with pytest.raises(ConfigError, match=r"^agent.init_policy: 'no_such' is neither a checkpoint file"):
         Trainer(cfg("train.logger.backend=none", "agent.init_policy=no_such"), run_dir=tmp_path / "u")
+
+
+@pytest.mark.slow
+def test_fine_tuning_evaluates_the_starting_policy_first(tmp_path):
+    """With agent.init_policy the fixed evaluation set runs at frame 0 on the unmodified start: best.pt is never
+    worse on it than the policy the run started from."""
+    train(cfg("train.logger.backend=none"), run_dir=tmp_path / "a")
+    tuned = Trainer(cfg("train.logger.backend=none", f"agent.init_policy={tmp_path / 'a'}"), run_dir=tmp_path / "c")
+    start = tuned.selection.eval_set.run(load_policy(tmp_path / "a", actor="online"))
+    out = tuned.run()
+    first = tuned.history[0]
+    assert first["frames"] == 0 and first["eval/success_rate"] == start["success_rate"]
+    assert first["eval/return"] == start["return"]  # the same runs, not only the same count of arrivals
+    assert out["best_eval_success"] >= start["success_rate"] and (tmp_path / "c" / "checkpoints" / "best.pt").exists()
+    plain = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "b")
+    assert plain["history"][0]["frames"] > 0  # a run from scratch has nothing to evaluate at frame 0
