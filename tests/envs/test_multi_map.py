@@ -249,7 +249,7 @@ def test_the_benchmark_times_one_map_and_per_motor_maps():
     assert [r[0] for r in rows] == ["random", "random:2"] and all(min(r[2:]) > 0 for r in rows)
 
 
-@pytest.mark.parametrize("motor", ["full_control", "translator"])
+@pytest.mark.parametrize("motor", [pytest.param("full_control", marks=pytest.mark.slow), "translator"])
 def test_a_planner_in_a_stack_acts_as_the_planner_of_each_motors_own_map(motor):
     """A baseline with world.maps > 1 is one planner per map: on a stack env's batch it gives, motor by motor,
     the action the planner of a single-map env gives for the same pose and goal (the translator's descent rule
