@@ -198,7 +198,8 @@ def evaluate_command(meta: dict, run_dir: str) -> str | None:
     if name is None:
         return None
     motor = meta["motor"] + (f"_R{float(meta['R']):g}" if meta["motor"] == "rotor" else "")
-    return f"python evaluate.py experiment={name} policies='[{run_dir}/checkpoints/best.pt,baseline@{motor}]'"
+    only = f" 'evaluate.channels.worlds=[{world}]'" if name == "channels" else ""  # the run's channel, not both
+    return f"python evaluate.py experiment={name} policies='[{run_dir}/checkpoints/best.pt,baseline@{motor}]'{only}"
 
 
 def report_run(summary: dict, cfg) -> dict:

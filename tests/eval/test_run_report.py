@@ -153,7 +153,8 @@ def test_the_next_evaluate_command_names_the_protocol_of_the_runs_world():
 
     assert cmd(world="random") == \
         "python evaluate.py experiment=generalisation policies='[/r/checkpoints/best.pt,baseline@full_control]'"
-    assert cmd(world="square_channel").startswith("python evaluate.py experiment=channels ")
+    assert cmd(world="square_channel") == ("python evaluate.py experiment=channels policies='[/r/checkpoints/best.pt,"
+                                           "baseline@full_control]' 'evaluate.channels.worlds=[square_channel]'")
     assert cmd(world="free_space", task="timed_arrival").startswith("python evaluate.py experiment=timed_arrival ")
     assert "baseline@rotor_R3]" in cmd(world="free_space", motor="rotor", R=3.0)
     assert cmd(world="maps/maze.png") is None  # a map file of the user's own: no protocol runs in it
