@@ -42,6 +42,14 @@ def list_pretrained() -> list:
     return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
 
 
+def path_exists(path) -> bool:
+    """Path(path).exists(), False for a path the OS cannot even look up (a name over 255 bytes, a NUL byte)."""
+    try:
+        return Path(str(path)).exists()
+    except (OSError, ValueError):
+        return False
+
+
 def check_policy_spec(spec, field: str = "policies", baselines: bool = True) -> None:
     """A policy spec names a baseline (`parse_baseline`), an existing file or run dir, or a shipped policy;
     anything else is a one-line ConfigError naming `field` (what the file holds is checked when it is loaded).
@@ -52,7 +60,7 @@ def check_policy_spec(spec, field: str = "policies", baselines: bool = True) -> 
                           f"name a shipped policy, a policy or checkpoint file or a run dir")
     if spec.startswith("baseline"):
         parse_baseline(spec)
-    elif not Path(spec).exists() and spec not in list_pretrained():
+    elif not path_exists(spec) and spec not in list_pretrained():
         raise ConfigError(f"{field}: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
                           f"({', '.join(list_pretrained()) or 'none shipped'})"
                           + (" nor baseline[:kind][@motor[_R<r>]]" if baselines else ""))

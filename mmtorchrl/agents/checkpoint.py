@@ -19,7 +19,7 @@ from tensordict.nn import TensorDictModule
 
 from mmtorchrl.agents.networks import Actor, NetConfig
 from mmtorchrl.errors import ConfigError
-from mmtorchrl.names import PRETRAINED_DIR, list_pretrained
+from mmtorchrl.names import PRETRAINED_DIR, list_pretrained, path_exists
 
 FORMAT = "mmtorchrl-checkpoint-1"
 
@@ -267,9 +267,9 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
     if actor is not None and actor not in ACTORS:
         raise ConfigError(f"load_policy: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
     p = Path(str(path_or_name))
-    if not p.exists() and (PRETRAINED_DIR / f"{path_or_name}.pt").is_file():
+    if not path_exists(p) and path_exists(PRETRAINED_DIR / f"{path_or_name}.pt"):
         p = PRETRAINED_DIR / f"{path_or_name}.pt"
-    elif not p.exists():
+    elif not path_exists(p):
         names = ", ".join(list_pretrained()) or "none shipped yet"
         raise ConfigError(f"load_policy: {str(path_or_name)!r} is neither a checkpoint file nor a pretrained name "
                           f"({names})")

@@ -161,6 +161,9 @@ def test_load_policy_rejects_other_motor_sensor_size_and_corrupt_files(tmp_path)
         load_policy(tmp_path / "foreign.pt")
     with pytest.raises(ConfigError, match="neither"):
         load_policy("no_such_policy_name")
+    for name in ("x" * 300, "a\x00b"):  # names the OS cannot look up: the same one line, not an OSError
+        with pytest.raises(ConfigError, match=r"^load_policy: .* is neither a checkpoint file nor a pretrained name"):
+            load_policy(name)
 
 
 def test_export_policy_writes_a_small_loadable_file_and_ship_cli(tmp_path, monkeypatch):
@@ -337,3 +340,14 @@ def test_model_selection_evaluates_both_actors_and_keeps_the_winner():
     again.load_state_dict(sel.state_dict())
     assert again.state_dict() == sel.state_dict() == {"best_success": 0.75, "best_arrival": 3.0, "best_return": 1.0,
                                                       "best_actor": "target", "best_window": -1.0}
+
+
+def test_policy_specs_the_os_cannot_look_up_are_one_line():
+    """evaluate.py's and train.py's torch-free check of a policy spec answers a name over 255 bytes or with a NUL
+    byte like any unknown name, naming the field."""
+    from mmtorchrl.names import check_policy_spec
+
+    for spec in ("x" * 300, "a\x00b"):
+        with pytest.raises(ConfigError, match=r"^policies\[2\]: .* is neither a checkpoint file or run dir nor a "
+                                              r"shipped policy"):
+            check_policy_spec(spec, "policies[2]")
