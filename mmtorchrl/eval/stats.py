@@ -106,7 +106,9 @@ def proportion(successes: int, n: int, **extra) -> dict:
     den = 1 + z * z / n
     c = (p + z * z / (2 * n)) / den
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return dict(n=n, mean=p, std=math.sqrt(p * (1 - p)), ci95=[c - h, c + h], **extra)
+    # at p = 0 (1) the lower (upper) bound is exactly 0 (1); rounding would put it a few 1e-17 off (printed "-0.0")
+    lo, hi = (0.0 if successes == 0 else c - h), (1.0 if successes == n else c + h)
+    return dict(n=n, mean=p, std=math.sqrt(p * (1 - p)), ci95=[lo, hi], **extra)
 
 
 def median_ci(x) -> list:

@@ -47,3 +47,14 @@ def test_wilson_interval_keeps_the_normal_z():
     p = proportion(50, 100)  # Wilson at p = 1/2: centre 1/2, half-width z sqrt(1/4n + z^2/4n^2) / (1 + z^2/n)
     z = 1.96
     assert p["ci95"][1] - 0.5 == pytest.approx(z * math.sqrt(0.25 / 100 + z * z / 4e4) / (1 + z * z / 100), abs=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 5, 20, 37, 100])
+def test_wilson_bounds_at_none_and_all_are_exactly_zero_and_one(n):
+    """At p = 0 the lower bound is 0 (not -1e-17, printed "-0.0"), at p = 1 the upper bound 1; the other bound is
+    the closed-form z^2 / (n + z^2)."""
+    z2 = 1.96 ** 2
+    lo, hi = proportion(0, n)["ci95"]
+    assert lo == 0.0 and str(lo) == "0.0" and hi == pytest.approx(z2 / (n + z2), abs=1e-12)
+    lo, hi = proportion(n, n)["ci95"]
+    assert hi == 1.0 and lo == pytest.approx(n / (n + z2), abs=1e-12)
