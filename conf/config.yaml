@@ -36,7 +36,7 @@ train:
     num_episodes: 100     # size of the evaluation set (0 = no evaluation)
     seed: 12345           # seed of the evaluation set and of its Brownian noise
     maps_seed: null       # world=random: the evaluation set's generated maps are seeds maps_seed .. + world.maps - 1
-                          # (null: the training maps; the generalist recipes: 10000, the validation split)
+                          # (null: the training maps; 10000: the validation split, whose maps the benchmark counts as unseen)
     max_distance: null    # largest start-target distance; null = S_m T_e (the curriculum's end)
     min_distance: null    # smallest start-target distance; null = the arrival threshold (= max_distance: one fixed distance)
     criterion: success    # best.pt: success (ties: faster mean arrival) | window (timed arrival: the fraction arriving

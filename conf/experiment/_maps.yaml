@@ -15,6 +15,5 @@ collector:
 train:
   eval:
     target_actor: true    # best.pt is the best evaluation of either actor (online or the Polyak-averaged target)
-    maps_seed: 10000      # best.pt is chosen on maps never trained on: the first world.maps of the validation split
 ship:
   actor: best             # of best.pt: the actor whose evaluation won it, as evaluate.py measures a best.pt
