@@ -311,7 +311,7 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
     assert make_imitation(cfg(), None, None) is None
     off = OmegaConf.to_container(cfg().imitation)
     names = mmtorchrl.list_pretrained()
-    assert len(names) == 18
+    assert len(names) == 19
     with_demonstrations = 0
     for name in names:
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
