@@ -319,7 +319,8 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
         trained = load_checkpoint(PRETRAINED_DIR / f"{name}.pt")["config"]
         for key, where in SHIPPED_KEYS.items():
             section, field = where.split(".")
-            value = trained[section].get(field)
+            # files of this layout record the imitation node itself; older ones the keys of SHIPPED_KEYS
+            value = trained["imitation"].get(key) if "imitation" in trained else trained[section].get(field)
             if key == "dp" and value is not None:
                 value = {**off["dp"], **value}
             want = off[key] if value is None else value
@@ -328,4 +329,4 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
         # the same number of collected batches (square_full_control's ${imitation.frames} ends within one)
         batches = [-(-c["collector"]["total_frames"] // c["collector"]["frames_per_batch"]) for c in (recipe, trained)]
         assert batches[0] == batches[1], (name, batches)
-    assert with_demonstrations == 15  # all but free_translator
+    assert with_demonstrations == 16  # all but free_translator, maps_rotor_R1 and maps_translator
