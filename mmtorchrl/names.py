@@ -61,7 +61,7 @@ def check_policy_spec(spec, field: str = "policies", baselines: bool = True) -> 
     if spec.startswith("baseline"):
         parse_baseline(spec)
     elif not path_exists(spec) and spec not in list_pretrained():
-        raise ConfigError(f"{field}: {shown(spec)} is neither a checkpoint file or run dir nor a shipped policy "
+        raise ConfigError(f"{field}: {shown(spec, 80)} is neither a checkpoint file or run dir nor a shipped policy "
                           f"({', '.join(list_pretrained()) or 'none shipped'})"
                           + (" nor baseline[:kind][@motor[_R<r>]]" if baselines else ""))
 

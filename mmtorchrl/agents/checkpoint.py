@@ -18,7 +18,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from mmtorchrl.agents.networks import Actor, NetConfig
-from mmtorchrl.errors import ConfigError
+from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.names import PRETRAINED_DIR, list_pretrained, path_exists
 
 FORMAT = "mmtorchrl-checkpoint-1"
@@ -271,7 +271,7 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
         p = PRETRAINED_DIR / f"{path_or_name}.pt"
     elif not path_exists(p):
         names = ", ".join(list_pretrained()) or "none shipped yet"
-        raise ConfigError(f"load_policy: {str(path_or_name)!r} is neither a checkpoint file nor a pretrained name "
+        raise ConfigError(f"load_policy: {shown(str(path_or_name), 80)} is neither a checkpoint file nor a pretrained name "
                           f"({names})")
     if p.is_dir() and (p / "checkpoints" / "best.pt").is_file():  # a run: its best evaluation, not its latest
         p = p / "checkpoints" / "best.pt"

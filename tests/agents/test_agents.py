@@ -347,7 +347,8 @@ def test_policy_specs_the_os_cannot_look_up_are_one_line():
     byte like any unknown name, naming the field."""
     from mmtorchrl.names import check_policy_spec
 
-    for spec in ("x" * 300, "a\x00b"):
+    for spec in ("x" * 300, "a\x00b", "x" * 10_000):
         with pytest.raises(ConfigError, match=r"^policies\[2\]: .* is neither a checkpoint file or run dir nor a "
-                                              r"shipped policy"):
+                                              r"shipped policy") as err:
             check_policy_spec(spec, "policies[2]")
+        assert len(str(err.value)) < 600  # one short line, whatever the name's length
