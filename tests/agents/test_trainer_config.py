@@ -45,6 +45,7 @@ def test_bad_training_numbers_fail_before_any_work(override, field, allowed, tmp
     assert not any(tmp_path.iterdir())  # nothing written
 
 
+@pytest.mark.slow
 def test_the_evaluation_set_runs_on_the_maps_of_train_eval_maps_seed():
     """train.eval.maps_seed: best.pt is chosen on other generated maps than the training ones (the generalist
     recipes: the validation split's), one map per evaluation motor in turn, as training spreads its motors."""
