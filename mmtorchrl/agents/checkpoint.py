@@ -267,12 +267,12 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
     if actor is not None and actor not in ACTORS:
         raise ConfigError(f"load_policy: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
     p = Path(str(path_or_name))
-    if not path_exists(p) and path_exists(PRETRAINED_DIR / f"{path_or_name}.pt"):
+    if not path_exists(p) and str(path_or_name) in list_pretrained():  # as names.check_policy_spec looks it up
         p = PRETRAINED_DIR / f"{path_or_name}.pt"
     elif not path_exists(p):
         names = ", ".join(list_pretrained()) or "none shipped yet"
-        raise ConfigError(f"load_policy: {shown(str(path_or_name), 80)} is neither a checkpoint file nor a pretrained name "
-                          f"({names})")
+        raise ConfigError(f"load_policy: {shown(str(path_or_name), 80)} is neither a checkpoint file nor a pretrained "
+                          f"name ({names})")
     if p.is_dir() and (p / "checkpoints" / "best.pt").is_file():  # a run: its best evaluation, not its latest
         p = p / "checkpoints" / "best.pt"
     ckpt = load_checkpoint(p, map_location=device)

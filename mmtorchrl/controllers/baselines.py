@@ -175,8 +175,8 @@ class _OneMapView:
     """What a BaselinePolicy reads of an env, with one map of its MapStack as the world."""
 
     def __init__(self, env, omap):
-        self.motor, self.params, self.task, self.backend, self.meta = env.motor, env.params, env.task, env.backend, env.meta
-        self.prepared_map = omap
+        self.motor, self.params, self.task, self.backend = env.motor, env.params, env.task, env.backend
+        self.meta, self.prepared_map = env.meta, omap
 
 
 class PerMapBaseline(torch.nn.Module):
@@ -198,11 +198,11 @@ class PerMapBaseline(torch.nn.Module):
         if td.batch_dims != 1 or n != self.index.numel():
             raise ConfigError(f"baseline: with world.maps > 1 it acts on the env's whole batch of {self.index.numel()} "
                               f"motors (each in its own map); got a batch of {tuple(td.batch_size)}")
-        keys = [k for k in ("pose", "desired_goal", "time") if k in td.keys()]
-        pose = td.get("pose")
+        state = td.select(*(k for k in ("pose", "desired_goal", "time") if k in td.keys()))  # what baselines read
+        pose = state.get("pose")
         action = torch.empty(n, ACTION_DIMS[self.motor], dtype=pose.dtype, device=pose.device)
         for rows, policy in zip(self.rows, self.policies):
             if rows.numel():
-                action[rows] = policy(td.select(*keys)[rows]).get("action")
+                action[rows] = policy(state[rows]).get("action")
         td.set("action", action)
         return td
