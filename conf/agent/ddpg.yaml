@@ -8,6 +8,9 @@ mlp_hidden: [256, 256] # mlp / mlp_sensor encoders: hidden layer widths of actor
 target_units: 32       # cnn encoder: target (critic: target + action) -> FC of this width (paper: 32)
 merge_units: 64        # cnn encoder: merged conv + target features -> FC of this width (paper: 64)
 channels_last: true    # cnn encoder: channels_last memory layout (about 2x faster conv on CPU)
+memory: none           # none: feed-forward networks; gru: a GRU in actor and critic (recurrent TD3 on replayed
+                       # windows, replay.seq_len / burn_in; encoders cnn_small, mlp, mlp_sensor; agent=td3 only)
+memory_units: 128      # memory=gru: size of the GRU's state
 gamma: 0.99            # discount factor (Table 1)
 tau: 0.01              # soft target update weight: the paper's beta (torchrl SoftUpdate tau; its eps = 1 - tau)
 lr_actor: 1.0e-3       # Adam learning rate of the actor (Table 1: 2.5e-4, see agent=ddpg_paper)

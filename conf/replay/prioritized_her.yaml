@@ -6,4 +6,6 @@ beta: 0.4              # importance-sampling exponent (DDPGLoss weights the loss
 eps: 1.0e-6            # added to priorities so no transition gets probability 0
 her_strategy: future   # future: a position reached later in the same episode; final: the episode's last position
 her_ratio: 0.8         # fraction of stored transitions that are relabelled (0.8 = 4 copies per real one; 0 = no HER)
+seq_len: 16            # agent.memory=gru: steps learned on per replayed window (agent.batch_size counts them)
+burn_in: 16            # agent.memory=gru: steps before them that only warm the GRU's state up (from zero)
 max_carry: 1000        # longest unfinished episode held back for relabelling (only matters without truncation)

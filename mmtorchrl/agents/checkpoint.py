@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictSequential
 
-from mmtorchrl.agents.networks import Actor, NetConfig
+from mmtorchrl.agents.networks import Actor, NetConfig, StepInit, recurrent_network
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.names import PRETRAINED_DIR, list_pretrained, path_exists
 
@@ -224,7 +224,30 @@ def finite_state(*modules) -> bool:
     return True
 
 
-class Policy(TensorDictModule):
+class _PolicyChecks:
+    """What every loaded policy checks: the env (`check_env`) and each call's inputs (`_check_inputs`)."""
+
+    def check_env(self, env):
+        m = getattr(env, "base_env", env)
+        if getattr(m, "motor", self.net.motor) != self.net.motor:
+            raise ConfigError(f"policy: trained for motor {self.net.motor!r}, env has motor {m.motor!r}")
+        if getattr(m, "sensor_size", self.net.sensor_size) != self.net.sensor_size:
+            raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, env has W={m.sensor_size}")
+        return self
+
+    def _check_inputs(self, tensordict):
+        if self.net.uses_sensor or "sensor" in tensordict.keys():
+            sensor = tensordict.get("sensor", None)
+            if sensor is not None and tuple(sensor.shape[-2:]) != (self.net.sensor_size,) * 2:
+                raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, "
+                                  f"got sensor images of {tuple(sensor.shape[-2:])}")
+        old = tensordict.get("action", None)
+        if old is not None and old.shape[-1] != self.net.action_dim:
+            raise ConfigError(f"policy: trained for motor {self.net.motor!r} (action size {self.net.action_dim}), "
+                              f"env actions have size {old.shape[-1]}")
+
+
+class Policy(_PolicyChecks, TensorDictModule):
     """Deterministic trained actor: `td = policy(td)` writes td["action"] from a MotorEnv tensordict.
 
     `meta` (motor, R, world, task, W, lam) says what it was trained for; `check_env(env)` verifies
@@ -236,24 +259,26 @@ class Policy(TensorDictModule):
         self.net = net
         self.meta = dict(meta)
 
-    def check_env(self, env):
-        m = getattr(env, "base_env", env)
-        if getattr(m, "motor", self.net.motor) != self.net.motor:
-            raise ConfigError(f"policy: trained for motor {self.net.motor!r}, env has motor {m.motor!r}")
-        if getattr(m, "sensor_size", self.net.sensor_size) != self.net.sensor_size:
-            raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, env has W={m.sensor_size}")
-        return self
+    def forward(self, tensordict, *args, **kwargs):
+        self._check_inputs(tensordict)
+        with torch.no_grad():
+            return super().forward(tensordict, *args, **kwargs)
+
+
+class RecurrentPolicy(_PolicyChecks, TensorDictSequential):
+    """A trained recurrent actor (agent.memory=gru) as a policy, with Policy's checks. Its state rides in
+    the tensordict: each call reads "actor_rs" (zero at an episode's first step: "is_init" =
+    step_count == 0) and writes ("next", "actor_rs"), which env.step keeps and step_mdp brings to the
+    root, so a plain `td = step_mdp(env.step(policy(td)))` loop (mmtorchrl.envs.rollout) carries it.
+    `.module[1]` is the training actor's TensorDictSequential (features, GRU, head)."""
+
+    def __init__(self, actor: TensorDictSequential, net: NetConfig, meta: dict):
+        super().__init__(StepInit(), actor)
+        self.net = net
+        self.meta = dict(meta)
 
     def forward(self, tensordict, *args, **kwargs):
-        if self.net.uses_sensor or "sensor" in tensordict.keys():
-            sensor = tensordict.get("sensor", None)
-            if sensor is not None and tuple(sensor.shape[-2:]) != (self.net.sensor_size,) * 2:
-                raise ConfigError(f"policy: trained with sensor size W={self.net.sensor_size}, "
-                                  f"got sensor images of {tuple(sensor.shape[-2:])}")
-        old = tensordict.get("action", None)
-        if old is not None and old.shape[-1] != self.net.action_dim:
-            raise ConfigError(f"policy: trained for motor {self.net.motor!r} (action size {self.net.action_dim}), "
-                              f"env actions have size {old.shape[-1]}")
+        self._check_inputs(tensordict)
         with torch.no_grad():
             return super().forward(tensordict, *args, **kwargs)
 
@@ -278,11 +303,13 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
     ckpt = load_checkpoint(p, map_location=device)
     try:
         net = NetConfig(**ckpt["net"])
-        module = Actor(net)
-        module.load_state_dict(_actor_weights(ckpt, actor or ("best" if p.name == "best.pt" else "online")))
+        module = recurrent_network(net, "actor") if net.recurrent else Actor(net)
+        weights = _actor_weights(ckpt, actor or ("best" if p.name == "best.pt" else "online"))
+        (module.module if net.recurrent else module).load_state_dict(weights)
     except (KeyError, TypeError, RuntimeError) as e:
         raise ConfigError(f"load_policy: {ckpt['path']!r} has no usable actor ({type(e).__name__})") from None
-    policy = Policy(module, net, ckpt.get("meta", {})).to(device).eval()
+    wrap = RecurrentPolicy if net.recurrent else Policy
+    policy = wrap(module, net, ckpt.get("meta", {})).to(device).eval()
     for prm in policy.parameters():
         prm.requires_grad_(False)
     if env is not None:
@@ -308,7 +335,12 @@ def init_actor(actor: TensorDictModule, net: NetConfig, spec) -> None:
                           f"{k} = {ours[k]!r}" + (f" (and {', '.join(differ[1:])})" if differ[1:] else "")
                           + "; set this run's to match, or train from scratch (agent.init_policy=null)")
     with torch.no_grad():
-        actor.module.load_state_dict(policy.module.state_dict())
+        actor.module.load_state_dict(policy_weights(policy))
+
+
+def policy_weights(policy) -> dict:
+    """A loaded policy's actor weights, keyed as the training actor's `actor.module.state_dict()`."""
+    return (policy.module[1].module if isinstance(policy, RecurrentPolicy) else policy.module).state_dict()
 
 
 ACTORS = ("online", "target", "best")
@@ -380,6 +412,9 @@ def export_policy(src, dest, extra: dict | None = None, actor: str | None = "onl
         raise ConfigError(f"export: {ck['path']!r} is a policy file holding the {stored} actor only; export "
                           f"actor={stored} or use the run's checkpoints/best.pt for the {actor} actor")
     if mirror:
+        if (payload["net"].get("memory") or "none") != "none":
+            raise ConfigError(f"export: mirror: {ck['path']!r} holds a recurrent actor (memory="
+                              f"{payload['net']['memory']}), which has no mirror-symmetric form; allowed: no --mirror")
         payload["net"] = {**payload["net"], "mirror": True}
     payload["export"] = {"actor": actor, "mirror": bool(payload["net"].get("mirror", False))}
     payload["source"] = str(Path(ck["path"]).resolve())

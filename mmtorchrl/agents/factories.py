@@ -10,11 +10,12 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
-from torchrl.modules import OrnsteinUhlenbeckProcessModule
+from torchrl.modules import GRUModule, OrnsteinUhlenbeckProcessModule
+from torchrl.modules.utils import get_primers_from_module
 from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
-from mmtorchrl.agents.hindsight import RELABEL_KEYS, HindsightRelabeller
-from mmtorchrl.agents.networks import Actor, Critic, NetConfig
+from mmtorchrl.agents.hindsight import RELABEL_KEYS, HindsightRelabeller, SequenceRelabeller
+from mmtorchrl.agents.networks import Actor, Critic, NetConfig, recurrent_network
 from mmtorchrl.errors import ConfigError, shown
 
 LOSSES = ("ddpg", "td3")
@@ -45,12 +46,16 @@ def make_net_config(cfg, env) -> NetConfig:
         use_time=env.task.name == "timed_arrival", target_scale=1.0 / env.task.target_range,
         time_scale=1.0 / max(env.task.T_c, env.params.t_c),
         target_units=int(a.target_units), merge_units=int(a.merge_units), mlp_hidden=list(a.mlp_hidden),
-        channels_last=bool(a.channels_last),
+        channels_last=bool(a.channels_last), memory=str(a.get("memory", "none")),
+        memory_units=int(a.get("memory_units", 128)),
     )
 
 
 def make_actor_critic(net: NetConfig, device="cpu"):
-    """(actor, critic) TensorDictModules: actor writes "action", critic "state_action_value"."""
+    """(actor, critic) TensorDictModules: actor writes "action", critic "state_action_value"; with
+    `net.memory`, recurrent TensorDictSequentials (networks.recurrent_network)."""
+    if net.recurrent:
+        return recurrent_network(net, "actor").to(device), recurrent_network(net, "critic").to(device)
     actor = TensorDictModule(Actor(net), in_keys=net.in_keys, out_keys=["action"]).to(device)
     critic = TensorDictModule(Critic(net), in_keys=net.in_keys + ["action"],
                               out_keys=["state_action_value"]).to(device)
@@ -80,33 +85,55 @@ def ou_noise(cfg, action_spec, eps_init: float, eps_end: float, anneal: int, dev
 # Collector, replay, hindsight
 # --------------------------------------------------------------------
 
+def add_memory_primer(train_env, actor):
+    """A recurrent actor's TensorDictPrimer on the training env: it zeroes the actor's state at every
+    reset, and without it the collector would never feed the state back to the policy. No-op for a
+    feed-forward actor."""
+    if any(isinstance(m, GRUModule) for m in actor.modules()):
+        train_env.append_transform(get_primers_from_module(actor))
+    return train_env
+
+
 def make_collector(cfg, train_env, policy, total_frames: int, device="cpu"):
     """Single-process Collector over the batched env. Batches are [num_envs, T] (split_trajs=False);
-    no set_truncated: episodes that span batches are stitched by the HindsightRelabeller."""
+    no set_truncated: episodes that span batches are stitched by the HindsightRelabeller. A recurrent
+    actor's primer is on the env already (add_memory_primer), so the collector registers none."""
     fpb = int(cfg.collector.frames_per_batch)
     n = train_env.batch_size[0]
     if fpb % n:
         raise ConfigError(f"collector.frames_per_batch: must be a multiple of env.num_envs ({n}), got {fpb}")
     total = -(-max(int(total_frames), fpb) // fpb) * fpb  # whole batches: the collector rounds up to them anyway
     return Collector(train_env, policy, frames_per_batch=fpb, total_frames=total,
-                     split_trajs=False, device=device, init_random_frames=int(cfg.collector.init_random_frames))
+                     split_trajs=False, device=device, init_random_frames=int(cfg.collector.init_random_frames),
+                     auto_register_policy_transforms=False)
 
 
-def make_replay_buffer(cfg, device="cpu"):
-    """Prioritized (TensorDictPrioritizedReplayBuffer) or uniform replay on a LazyTensorStorage."""
+def make_replay_buffer(cfg, device="cpu", memory: bool = False):
+    """Prioritized (TensorDictPrioritizedReplayBuffer) or uniform replay on a LazyTensorStorage. With
+    `memory`, the items are SequenceRelabeller's windows: capacity / seq_len of them, batch_size /
+    seq_len per sample, so a sample holds agent.batch_size learning steps."""
     r = cfg.replay
-    storage = LazyTensorStorage(int(r.capacity), device=device)
-    bs = int(cfg.agent.batch_size)
+    cap, bs = int(r.capacity), int(cfg.agent.batch_size)
+    if memory:
+        seq = int(r.seq_len)
+        if bs % seq:
+            raise ConfigError(f"agent.batch_size: with agent.memory it counts learning steps in windows of "
+                              f"replay.seq_len={seq}, so it must be a multiple of it; got {bs}")
+        cap, bs = max(cap // seq, 1), bs // seq
+    storage = LazyTensorStorage(cap, device=device)
     if r.prioritized:
         return TensorDictPrioritizedReplayBuffer(alpha=float(r.alpha), beta=float(r.beta), eps=float(r.eps),
                                                  storage=storage, batch_size=bs, priority_key="td_error")
     return TensorDictReplayBuffer(storage=storage, batch_size=bs)
 
 
-def make_relabeller(cfg, env, generator=None) -> HindsightRelabeller:
+def make_relabeller(cfg, env, generator=None, memory: bool = False) -> HindsightRelabeller:
+    """Hindsight relabelling of transitions, or of windows (SequenceRelabeller) for recurrent networks."""
     r = cfg.replay
-    return HindsightRelabeller(env.goal_outcome, strategy=r.her_strategy, her_ratio=float(r.her_ratio),
-                               max_carry=int(r.max_carry), generator=generator)
+    kw = dict(strategy=r.her_strategy, her_ratio=float(r.her_ratio), max_carry=int(r.max_carry), generator=generator)
+    if memory:
+        return SequenceRelabeller(env.goal_outcome, seq_len=int(r.seq_len), burn_in=int(r.burn_in), **kw)
+    return HindsightRelabeller(env.goal_outcome, **kw)
 
 
 def replay_keys(net: NetConfig, extra=()) -> list:
@@ -172,6 +199,10 @@ def make_loss(cfg, actor, critic, action_spec):
     a = cfg.agent
     if a.loss not in LOSSES:
         raise ConfigError(f"agent.loss: unknown loss {shown(a.loss)}; allowed: {', '.join(LOSSES)}")
+    memory = str(a.get("memory", "none")) != "none"
+    if memory and a.loss != "td3":
+        raise ConfigError(f"agent.loss: recurrent networks (agent.memory={a.memory}) train with td3; got {a.loss}; "
+                          f"allowed with memory: td3")
     if a.loss == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=a.loss_function, delay_actor=True, delay_value=True)
     else:
@@ -182,6 +213,8 @@ def make_loss(cfg, actor, critic, action_spec):
                        loss_function=a.loss_function, delay_actor=True, delay_qvalue=True,
                        deactivate_vmap=True)
     loss.make_value_estimator(gamma=float(a.gamma))
+    if memory:  # windows [B, W]: only the learning steps (SequenceRelabeller's loss_mask) enter the losses
+        loss.loss_mask_key = "loss_mask"
     return loss, ForeachSoftUpdate(loss, tau=float(a.tau))
 
 

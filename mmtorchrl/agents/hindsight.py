@@ -63,7 +63,10 @@ class HindsightRelabeller:
     def copies_per_transition(self) -> float:
         return self.her_ratio / (1.0 - self.her_ratio)
 
-    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+    def _finished(self, batch: TensorDictBase):
+        """(window [N, L]: the carried steps then `batch`, complete [N, L]: steps of finished episodes,
+        start, end [N, L]: the first and last step of each step's episode); keeps the unfinished episodes
+        for the next call."""
         if batch.ndim != 2:
             raise ValueError(f"HindsightRelabeller expects an [N, T] collector batch, got shape {tuple(batch.shape)}")
         dev = batch.device
@@ -98,6 +101,13 @@ class HindsightRelabeller:
         else:
             self.reset()
 
+        prev_end = torch.cat([torch.ones_like(done_f[:, :1]), done_f[:, :-1] | ~valid[:, :-1]], 1)
+        start = torch.cummax(torch.where(valid & prev_end, ar, torch.zeros_like(ar)), 1).values  # first step of each step's episode
+        return window, complete, start, end
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        window, complete, _, end = self._finished(batch)
+        dev = window.device
         env_i, step_t = torch.nonzero(complete, as_tuple=True)
         real = window[env_i, step_t]
         real.set("relabelled", torch.zeros(real.shape[0], 1, dtype=torch.bool, device=dev))
@@ -139,4 +149,79 @@ class HindsightRelabeller:
         td.set(("next", "truncated"), ended & ~terminated)
         td.set(("next", "done"), terminated | ended)
         td.set("relabelled", torch.ones(td.shape[0], 1, dtype=torch.bool, device=td.device))
+        return td
+
+
+class SequenceRelabeller(HindsightRelabeller):
+    """Hindsight replay for recurrent networks (agent.memory=gru): finished episodes cut into windows
+    of `burn_in + seq_len` consecutive steps, each a replay item [W] of its own.
+
+    Window j of an episode starting at step s learns on steps s + j * seq_len ... + seq_len - 1 and
+    starts `burn_in` steps earlier (at the episode's first step for j = 0, whose state is exactly zero
+    there), so the GRU starts from a zero state and warms up before the steps it learns on. Records
+    after the episode's end are padding. Each window carries "is_init" (root and next: True at its
+    first record; the networks run it as one sequence from a zero state) and "loss_mask" (learning
+    steps of the episode, not after the first arrival at a relabelled goal).
+
+    Relabelled copies (her_ratio / (1 - her_ratio) per window, as for transitions) take one goal for the
+    whole window, an achieved position of the same episode at or after its first learning step
+    ("future") or at its end ("final"), everything goal-derived recomputed by `goal_outcome`."""
+
+    def __init__(self, goal_outcome: Callable, seq_len: int = 16, burn_in: int = 16, **kwargs):
+        super().__init__(goal_outcome, **kwargs)
+        if int(seq_len) < 1 or int(burn_in) < 0:
+            raise ConfigError(f"replay.seq_len / replay.burn_in: need seq_len >= 1 and burn_in >= 0, got "
+                              f"{shown(seq_len)} / {shown(burn_in)}")
+        self.seq_len, self.burn_in = int(seq_len), int(burn_in)
+        self.length = self.seq_len + self.burn_in
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        window, complete, start, end = self._finished(batch)
+        dev = window.device
+        n, L = window.shape
+        ar = torch.arange(L, device=dev).expand(n, L)
+        anchor = complete & ((ar - start) % self.seq_len == 0)  # each window's first learning step
+        env_i, a = torch.nonzero(anchor, as_tuple=True)
+        first = torch.maximum(a - self.burn_in, start[env_i, a])
+        steps = first[:, None] + torch.arange(self.length, device=dev)  # [M, W]
+        last = end[env_i, a][:, None]
+        valid = steps <= last
+        learn = valid & (steps >= a[:, None]) & (steps < a[:, None] + self.seq_len)
+        rows = env_i[:, None].expand_as(steps)
+        real = window[rows, steps.clamp(max=L - 1)]
+        real = self._finish(real, valid, learn, relabelled=False)
+        if self.her_ratio == 0.0 or env_i.numel() == 0:
+            return real
+        k = self.copies_per_transition
+        reps = [torch.ones_like(env_i, dtype=torch.bool)] * int(k)
+        if k - int(k) > 1e-9:
+            reps.append(torch.rand(env_i.shape, device=dev, generator=self.generator) < (k - int(k)))
+        src = torch.cat([torch.nonzero(r).squeeze(-1) for r in reps])
+        lo, hi = a[src], last[src, 0]
+        if self.strategy == "final":
+            g = hi
+        else:
+            u = torch.rand(lo.shape, device=dev, generator=self.generator)
+            g = torch.minimum(lo + (u * (hi - lo + 1).to(u.dtype)).long(), hi)
+        goal = window.get(("next", "achieved_goal"))[env_i[src], g]
+        her = self.relabel(window[rows[src], steps[src].clamp(max=L - 1)], goal[:, None].expand(-1, self.length, -1))
+        return torch.cat([real, self._finish(her, valid[src], learn[src], relabelled=True)], 0)
+
+    def relabel(self, td: TensorDictBase, goal: torch.Tensor) -> TensorDictBase:
+        td = super().relabel(td.reshape(-1), goal.reshape(-1, goal.shape[-1]))
+        return td.reshape(goal.shape[:-1])
+
+    @staticmethod
+    def _finish(td: TensorDictBase, valid: torch.Tensor, learn: torch.Tensor, relabelled: bool) -> TensorDictBase:
+        """Set a window's masks: steps after its first termination from the first learning step on are not
+        learned on (a relabelled goal may be reached before the episode's end; one reached in the burn-in
+        only shaped the state), "is_init" marks the first record."""
+        term = td.get(("next", "terminated")).squeeze(-1) & valid & learn.cummax(-1).values
+        before = (term.cumsum(-1) - term.long()) == 0
+        init = torch.zeros_like(valid)
+        init[:, 0] = True
+        td.set("loss_mask", learn & before)
+        td.set("is_init", init[..., None])
+        td.set(("next", "is_init"), init[..., None].clone())
+        td.set("relabelled", torch.full_like(init[..., None], relabelled))
         return td

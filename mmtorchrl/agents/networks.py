@@ -18,13 +18,16 @@ import contextlib
 from dataclasses import asdict, dataclass, field
 
 import torch
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
 from torch.nn import functional as F
+from torchrl.modules import GRUModule
 
 from mmtorchrl.errors import ConfigError, shown
 from mmtorchrl.physics.motors import ACTION_DIMS, mirror_action
 
 ENCODERS = ("cnn", "cnn_small", "mlp", "mlp_sensor")
+MEMORIES = ("none", "gru")
 SENSOR_ENCODERS = ("cnn", "cnn_small", "mlp_sensor")  # encoders that read the sensor image
 
 
@@ -101,6 +104,8 @@ class NetConfig:
     mlp_hidden: list = field(default_factory=lambda: [256, 256])  # mlp encoder hidden layers
     channels_last: bool = True  # conv encoder memory layout (about 2x faster on CPU)
     mirror: bool = False  # mirror-symmetric actor, as exported by `ship --mirror` (see `mirror_observation`)
+    memory: str = "none"  # none: feed-forward; gru: a GRU between the features and the head (RecurrentNets)
+    memory_units: int = 128  # the GRU's hidden state size
 
     def __post_init__(self):
         if self.motor not in ACTION_DIMS:
@@ -108,6 +113,21 @@ class NetConfig:
         if self.encoder not in ENCODERS:
             raise ConfigError(f"agent.encoder: unknown encoder {shown(self.encoder)}; allowed: auto, {', '.join(ENCODERS)}")
         self.mlp_hidden = [int(h) for h in self.mlp_hidden]
+        if self.memory not in MEMORIES:
+            raise ConfigError(f"agent.memory: unknown memory {shown(self.memory)}; allowed: {', '.join(MEMORIES)}")
+        if self.recurrent and self.mirror:
+            raise ConfigError("agent.memory: a mirror-symmetric actor has no recurrent form; allowed with mirror: none")
+        if self.recurrent and self.encoder == "cnn":
+            raise ConfigError("agent.encoder: memory=gru reads the sensor with cnn_small or mlp_sensor; "
+                              "allowed with memory=gru: cnn_small, mlp, mlp_sensor")
+        if self.recurrent and (int(self.memory_units) < 1 or len(self.mlp_hidden) < 1):
+            raise ConfigError(f"agent.memory_units: allowed: an integer >= 1 with memory=gru (and a non-empty "
+                              f"agent.mlp_hidden), got {shown(self.memory_units)}")
+        self.memory_units = int(self.memory_units)
+
+    @property
+    def recurrent(self) -> bool:
+        return self.memory != "none"
 
     @property
     def action_dim(self) -> int:
@@ -179,21 +199,9 @@ class _Body(nn.Module):
         return self.head(torch.cat([self.encoder(sensor), self.vec(vec)], -1))
 
 
-class Actor(nn.Module):
-    """Deterministic policy: tanh for w', sigmoid for v' (only the dimensions the motor has)."""
-
-    def __init__(self, cfg: NetConfig):
-        super().__init__()
-        self.cfg = cfg
-        self.body = _Body(cfg, 0, cfg.action_dim)
-
-    def pre_activation(self, target, *rest):
-        """Outputs before tanh / sigmoid (penalised in training so they do not saturate); with
-        `mirror`, those of the observation and of its mirror image, stacked on a new leading dim."""
-        sensor, time = _split_rest(self.cfg, rest)
-        if self.cfg.mirror:
-            target, sensor, time = _with_mirror(target, sensor, time)
-        return self.body.features(target, sensor, time)
+class _Squashed(nn.Module):
+    """An actor's output layer: tanh for w', sigmoid for v' (only the dimensions the motor has), and the
+    recording of pre-activations for the trainer's `agent.preact_l2` penalty."""
 
     def _squash(self, out):
         if self.cfg.motor == "full_control":
@@ -213,11 +221,31 @@ class Actor(nn.Module):
         finally:
             del self._recorded
 
-    def forward(self, target, *rest):
-        out = self.pre_activation(target, *rest)
+    def _record(self, out):
         recorded = self.__dict__.get("_recorded")
         if recorded is not None and out.requires_grad:
             recorded.append(out)
+
+
+class Actor(_Squashed):
+    """Deterministic policy: tanh for w', sigmoid for v' (only the dimensions the motor has)."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.body = _Body(cfg, 0, cfg.action_dim)
+
+    def pre_activation(self, target, *rest):
+        """Outputs before tanh / sigmoid (penalised in training so they do not saturate); with
+        `mirror`, those of the observation and of its mirror image, stacked on a new leading dim."""
+        sensor, time = _split_rest(self.cfg, rest)
+        if self.cfg.mirror:
+            target, sensor, time = _with_mirror(target, sensor, time)
+        return self.body.features(target, sensor, time)
+
+    def forward(self, target, *rest):
+        out = self.pre_activation(target, *rest)
+        self._record(out)
         if self.cfg.mirror:  # equivariant by construction: mirror(actor(mirror(s))) == actor(s)
             return 0.5 * (self._squash(out[0]) + mirror_action(self.cfg.motor, self._squash(out[1])))
         return self._squash(out)
@@ -242,3 +270,126 @@ def _split_rest(cfg: NetConfig, rest):
     sensor = rest.pop(0) if cfg.uses_sensor else None
     time = rest.pop(0) if cfg.use_time else None
     return sensor, time
+
+
+# ====================================================================
+# Recurrent networks (agent.memory=gru)
+# --------------------------------------------------------------------
+# Each network is a TensorDictSequential: features (target [+ time] and the sensor encoder's
+# output -> FC mlp_hidden[0] -> ReLU) -> torchrl GRUModule (memory_units) -> head on
+# cat(memory, features) [+ action for the critic] -> FC mlp_hidden[1:] -> out. The actor's state is
+# "actor_rs", the critic's "critic_rs": the critic never reads the actor's state. Both are
+# recurrent, since a feed-forward critic cannot tell two histories with the same view apart and
+# would give the actor's memory no gradient. "is_init" (InitTracker's key in training, step_count == 0
+# in `with_step_init`) zeroes a state at an episode's first step.
+
+def hidden_key(role: str) -> str:
+    """The recurrent state key of a network ("actor" or "critic")."""
+    return f"{role}_rs"
+
+
+class _Features(nn.Module):
+    """The input layer of a recurrent network: FC(target * scale [+ time * scale] + sensor features) -> ReLU."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = SmallConvEncoder(cfg.sensor_size) if cfg.encoder == "cnn_small" else None
+        n_img = {"mlp_sensor": cfg.sensor_size ** 2, "cnn_small": getattr(self.encoder, "out_features", 0)}
+        n = 2 + (1 if cfg.use_time else 0) + n_img.get(cfg.encoder, 0)
+        self.fc = nn.Sequential(nn.Linear(n, cfg.mlp_hidden[0]), nn.ReLU())
+
+    def forward(self, target, *rest):
+        sensor, time = _split_rest(self.cfg, rest)
+        parts = [target * self.cfg.target_scale]
+        if self.cfg.use_time:
+            parts.append(time * self.cfg.time_scale)
+        if self.cfg.encoder == "mlp_sensor":
+            parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
+        if self.encoder is not None:
+            parts.append(self.encoder(sensor))
+        return self.fc(torch.cat(parts, -1))
+
+
+def _mlp(n: int, hidden, out: int) -> nn.Sequential:
+    layers = []
+    for h in hidden:
+        layers += [nn.Linear(n, h), nn.ReLU()]
+        n = h
+    return nn.Sequential(*layers, nn.Linear(n, out))
+
+
+class RecurrentActorHead(_Squashed):
+    """The recurrent actor's head: MLP(cat(memory, features)) -> tanh / sigmoid."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.mlp = _mlp(cfg.memory_units + cfg.mlp_hidden[0], cfg.mlp_hidden[1:], cfg.action_dim)
+
+    def forward(self, memory, features):
+        out = self.mlp(torch.cat([memory, features], -1))
+        self._record(out)
+        return self._squash(out)
+
+
+class RecurrentCriticHead(nn.Module):
+    """The recurrent critic's head: MLP(cat(memory, features, action)) -> Q."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.mlp = _mlp(cfg.memory_units + cfg.mlp_hidden[0] + cfg.action_dim, cfg.mlp_hidden[1:], 1)
+
+    def forward(self, memory, features, action):
+        return self.mlp(torch.cat([memory, features, action], -1))
+
+
+def recurrent_network(cfg: NetConfig, role: str):
+    """The recurrent actor ("actor": writes "action") or critic ("critic": reads "action", writes
+    "state_action_value"), each writing its next state ("next", "<role>_rs")."""
+    rs = hidden_key(role)
+    features = TensorDictModule(_Features(cfg), in_keys=cfg.in_keys, out_keys=[f"{role}_features"])
+    gru = GRUModule(input_size=cfg.mlp_hidden[0], hidden_size=cfg.memory_units,
+                    in_keys=[f"{role}_features", rs, "is_init"], out_keys=[f"{role}_memory", ("next", rs)])
+    if role == "actor":
+        head = TensorDictModule(RecurrentActorHead(cfg), in_keys=[f"{role}_memory", f"{role}_features"],
+                                out_keys=["action"])
+    else:
+        head = TensorDictModule(RecurrentCriticHead(cfg), in_keys=[f"{role}_memory", f"{role}_features", "action"],
+                                out_keys=["state_action_value"])
+    return TensorDictSequential(features, gru, head)
+
+
+def policy_head(actor):
+    """The module of a training actor (TensorDictModule or recurrent TensorDictSequential) that owns
+    `recording_pre_activation`."""
+    module = actor.module
+    if isinstance(module, nn.ModuleList):  # recurrent: features, GRU, head
+        return module[-1].module
+    return module
+
+
+def with_step_init(actor):
+    """`actor` as a policy for a plain MotorEnv tensordict (evaluation, rollouts): a recurrent actor
+    gets "is_init" = (step_count == 0) before each call, so its state is zeroed at the first step of an
+    episode and carried in the tensordict ("actor_rs", which step_mdp brings from "next") after it. A
+    feed-forward actor is returned as it is."""
+    if not isinstance(getattr(actor, "module", None), nn.ModuleList):
+        return actor
+    return TensorDictSequential(StepInit(), actor)
+
+
+class StepInit(TensorDictModuleBase):
+    """Writes "is_init" = (step_count == 0): the start of an episode, from MotorEnv's own counter (a
+    tensordict without step_count keeps the "is_init" it holds)."""
+
+    in_keys, out_keys = ["step_count"], ["is_init"]
+
+    def forward(self, tensordict):
+        count = tensordict.get("step_count", None)
+        if count is not None:
+            tensordict.set("is_init", count == 0)
+        elif "is_init" not in tensordict.keys():
+            raise ConfigError("recurrent policy: the tensordict holds neither step_count nor is_init (an episode's "
+                              "first step); step a MotorEnv, or add torchrl's InitTracker to the env")
+        return tensordict

@@ -11,7 +11,7 @@ TRAINING_STATE = ("loss", "opt_actor", "opt_critic", "ou", "curriculum", "rng", 
 # meta key -> config field: what the run (and its dir name) is
 RUN_FIELDS = {"motor": "motor", "R": "motor.R", "lam": "env.lam", "world": "world", "periodic": "world.periodic",
               "task": "task", "W": "env.sensor_size"}
-NET_FIELDS = ("encoder", "target_units", "merge_units", "mlp_hidden")  # NetConfig fields set by agent.<field>
+NET_FIELDS = ("encoder", "target_units", "merge_units", "mlp_hidden", "memory", "memory_units")  # NetConfig fields set by agent.<field>
 
 
 def _same(a, b) -> bool:

@@ -10,6 +10,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from mmtorchrl.agents.checkpoint import target_actor_weights
+from mmtorchrl.agents.networks import with_step_init
 from mmtorchrl.envs.factory import make_env
 from mmtorchrl.envs.rollout import rollout, start_state, steps_for
 from mmtorchrl.envs.worlds import (
@@ -154,17 +155,19 @@ class ModelSelection:
         """Evaluate `actor` (and the loss's target actor) on the fixed set: (the scalars, eval/... and
         eval_target/..., whether it is the best evaluation so far, which the trackers then hold:
         the caller writes best.pt)."""
-        ev = self.eval_set.run(actor)
+        policy = with_step_init(actor)  # a recurrent actor starts each episode from a zero state
+        ev = self.eval_set.run(policy)
         rec = {f"eval/{k}": v for k, v in ev.items()}
         if self.probe is not None:
-            rec["eval/transport"] = self.probe.run(actor)
+            rec["eval/transport"] = self.probe.run(policy)
         which = "online"
         if self.target_actor is not None:  # the Polyak average: best.pt may come from it
             self.target_actor.module.load_state_dict(target_actor_weights(loss_module.state_dict()))
-            ev_target = self.eval_set.run(self.target_actor)
+            target = with_step_init(self.target_actor)
+            ev_target = self.eval_set.run(target)
             rec.update({f"eval_target/{k}": v for k, v in ev_target.items()})
             if self.probe is not None:
-                rec["eval_target/transport"] = self.probe.run(self.target_actor)
+                rec["eval_target/transport"] = self.probe.run(target)
             if self.beats(ev_target, ev):
                 ev, which = ev_target, "target"
         better = self.is_better(ev)  # higher success; at equal success, faster arrival
@@ -208,14 +211,16 @@ def make_selection(cfg, env, actor, final_distance: float) -> ModelSelection:
 @torch.no_grad()
 def policy_map(actor, net, device="cpu", extent: float = 20.0, points: int = 41):
     """Actions of a motor at (0, 0), theta = 0 for targets on a grid (forward, left) in [-extent, extent]^2;
-    free-space sensor (zeros). Returns (grid coords (points,), actions (points, points, action_dim))."""
+    free-space sensor (zeros); a recurrent actor's first step of an episode. Returns (grid coords
+    (points,), actions (points, points, action_dim))."""
     xs = torch.linspace(-extent, extent, points, device=device)
     fwd, left = torch.meshgrid(xs, xs, indexing="ij")
     target = torch.stack([fwd, left], -1).reshape(-1, 2)
     m = target.shape[0]
     td = TensorDict(target=target, sensor=torch.zeros(m, 1, net.sensor_size, net.sensor_size, dtype=torch.uint8,
                                                       device=device),
-                    time=torch.zeros(m, 1, device=device), batch_size=[m])
+                    time=torch.zeros(m, 1, device=device), is_init=torch.ones(m, 1, dtype=torch.bool, device=device),
+                    batch_size=[m])
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         action = actor(td).get("action")
     return xs.cpu(), action.reshape(points, points, -1).cpu()

@@ -32,6 +32,7 @@ from mmtorchrl.agents.checkpoint import (
 )
 from mmtorchrl.agents.curriculum import DistanceCurriculum
 from mmtorchrl.agents.factories import (
+    add_memory_primer,
     make_actor_critic,
     make_collector,
     make_exploration_policy,
@@ -46,6 +47,7 @@ from mmtorchrl.agents.factories import (
 from mmtorchrl.agents.finite import NonFiniteError, check_finite
 from mmtorchrl.agents.imitation import make_imitation
 from mmtorchrl.agents.loggers import Progress, RunLogger, run_figures
+from mmtorchrl.agents.networks import policy_head
 from mmtorchrl.agents.resume import check_resume
 from mmtorchrl.agents.selection import make_selection, policy_map_figure
 from mmtorchrl.agents.stopping import StopRequests
@@ -115,13 +117,18 @@ class Trainer:
         self.actor, self.critic = make_actor_critic(self.net, self.device)
         if cfg.agent.get("init_policy"):  # before the loss copies the actor into its target
             init_actor(self.actor, self.net, cfg.agent.init_policy)
+        add_memory_primer(self.train_env, self.actor)  # a recurrent actor's state, zeroed at each reset
         self.explore, self.ou = make_exploration_policy(cfg, self.actor, self.train_env.action_spec, self.device)
         self.loss, self.target_updater = make_loss(cfg, self.actor, self.critic, self.train_env.action_spec)
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
-        self.replay = make_replay_buffer(cfg, self.device)
+        memory = self.net.recurrent
+        self.replay = make_replay_buffer(cfg, self.device, memory=memory)
         self.imitation = make_imitation(cfg, self.env, self.actor, self.device)  # conf/imitation/, None when off
+        if memory and self.imitation is not None:
+            raise ConfigError(f"imitation: demonstrations train feed-forward actors only; agent.memory="
+                              f"{cfg.agent.memory} allows imitation=none")
         self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
-        self.her = make_relabeller(cfg, self.env)
+        self.her = make_relabeller(cfg, self.env, memory=memory)
         c = t.curriculum
         self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e), float(c.T_d),
                                              enabled=bool(c.enabled), min_distance=2 * self.env.task.threshold)
@@ -234,7 +241,8 @@ class Trainer:
     def _updates(self) -> list[dict]:
         """collector.updates_per_batch gradient updates, once the buffer holds warmup_transitions and a batch."""
         c = self.cfg.collector
-        if len(self.replay) < max(int(c.warmup_transitions), int(self.cfg.agent.batch_size)):
+        per_item = int(self.cfg.replay.seq_len) if self.net.recurrent else 1  # windows hold seq_len learning steps
+        if len(self.replay) * per_item < max(int(c.warmup_transitions), int(self.cfg.agent.batch_size)):
             return []
         logs = [self.update() for _ in range(int(c.updates_per_batch))]
         self.check_finite()  # before the actor collects or is evaluated
@@ -270,7 +278,9 @@ class Trainer:
         t_sample = time.perf_counter() - t0
         self.loss.train()
         coef = float(self.cfg.agent.preact_l2)
-        record = self.actor.module.recording_pre_activation() if coef else contextlib.nullcontext([])
+        head = policy_head(self.actor)
+        record = head.recording_pre_activation() if coef else contextlib.nullcontext([])
+        mask = batch.get("loss_mask") if self.net.recurrent else None  # windows [B, W]: the learning steps
         with record as pre_activations:
             out = self.loss(batch)
         td3 = self.cfg.agent.loss == "td3"
@@ -286,9 +296,15 @@ class Trainer:
             if coef:
                 # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
                 # the loss's own actor forward on this batch (one, with grad); recomputed if not exactly one
-                pre = (pre_activations[0] if len(pre_activations) == 1
-                       else self.actor.module.pre_activation(*[batch.get(k) for k in self.net.in_keys]))
-                total = total + coef * pre.pow(2).mean()
+                if mask is not None:  # a recurrent actor's outputs exist only in the loss's sequence pass
+                    if len(pre_activations) != 1:
+                        raise RuntimeError(f"recurrent actor: expected one recorded actor pass, got {len(pre_activations)}")
+                    w = mask[..., None].to(pre_activations[0].dtype).expand_as(pre_activations[0])
+                    total = total + coef * (pre_activations[0].pow(2) * w).sum() / w.sum().clamp(min=1)
+                else:
+                    pre = (pre_activations[0] if len(pre_activations) == 1
+                           else head.pre_activation(*[batch.get(k) for k in self.net.in_keys]))
+                    total = total + coef * pre.pow(2).mean()
             bc = self.imitation.loss(batch) if self.imitation is not None else None
             if bc is not None:
                 total = total + bc[0]
@@ -298,11 +314,17 @@ class Trainer:
         if actor_step:
             self.opt_actor.step()
             self.target_updater.step()
-        if hasattr(self.replay, "update_tensordict_priority"):
+        td_error = batch.get("td_error")
+        if mask is not None:  # a window's priority: its largest TD error over the steps it learns on
+            td_error = td_error * mask
+            if hasattr(self.replay, "update_priority"):
+                self.replay.update_priority(batch.get("index")[:, 0], td_error.amax(-1))
+            td_error = td_error.sum() / mask.sum().clamp(min=1)
+        elif hasattr(self.replay, "update_tensordict_priority"):
             self.replay.update_tensordict_priority(batch)
         self.updates += 1
         rec = {"actor_loss": out["loss_actor"].item(), "critic_loss": value_loss.item(),
-               "td_error": batch.get("td_error").mean().item(), "t_sample": t_sample,
+               "td_error": td_error.mean().item(), "t_sample": t_sample,
                "q_mean": out["pred_value"].mean().item() if "pred_value" in out.keys() else float("nan")}
         if bc is not None:
             rec["bc_loss"] = bc[1].item()
