@@ -71,15 +71,16 @@ QUICK = ("free_full_control", "square_full_control", "timed_translator")  # a ta
 
 @pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow) for n in EXPERIMENTS])
 def test_every_experiment_composes_and_says_what_it_trains(name):
-    """conf/experiment/<world>_<motor>[_R<r>]: the recipe of the shipped policy of that name (world maps: the
+    """conf/experiment/<world>_<motor>[_R<r>][_gru]: the recipe of the policy of that name (_gru: with memory; world maps: the
     generated maps of every family; its env built here from 4 of its maps, not 64, to keep the test short)."""
     import re
 
     from hydra.core.global_hydra import GlobalHydra
 
     cfg = _cfg(f"experiment={name}", "env.num_envs=2", *(["world.maps=4"] if name.startswith("maps_") else []))
-    world, motor, r = re.fullmatch(r"(free|square|cross|timed|maps)_(full_control|rotor|translator)(?:_R(\d+))?",
-                                   name).groups()
+    world, motor, r, gru = re.fullmatch(
+        r"(free|square|cross|timed|maps)_(full_control|rotor|translator)(?:_R(\d+))?(_gru)?", name).groups()
+    assert (cfg.agent.memory == "gru") == (gru is not None)  # <recipe>_gru: the recipe with memory
     assert cfg.motor.name == motor and (r is None or cfg.motor.R == float(r))
     assert cfg.world.name == {"free": "free_space", "timed": "free_space", "maps": "random"}.get(world, f"{world}_channel")
     assert world != "maps" or cfg.world.family == "mixed"
