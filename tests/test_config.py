@@ -71,8 +71,8 @@ QUICK = ("free_full_control", "square_full_control", "timed_translator")  # a ta
 
 @pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow) for n in EXPERIMENTS])
 def test_every_experiment_composes_and_says_what_it_trains(name):
-    """conf/experiment/<world>_<motor>[_R<r>][_gru]: the recipe of the policy of that name (_gru: with memory; world maps: the
-    generated maps of every family; its env built here from 4 of its maps, not 64, to keep the test short)."""
+    """conf/experiment/<world>_<motor>[_R<r>][_gru]: the recipe of the policy of that name (_gru: with memory;
+    world maps: the generated maps of every family; its env built here from 4 of its maps, not 64, to keep the test short)."""
     import re
 
     from hydra.core.global_hydra import GlobalHydra

@@ -8,8 +8,6 @@ defaults:
   - override /motor: full_control
 agent:
   memory: gru             # a GRU (128) in actor and critic
-collector:
-  total_frames: 300000    # each update costs ~2.3x the feed-forward one (docs/TRAINING.md, memory)
 train:
   eval:
     maps_seed: 10000      # best.pt chosen on the validation split's first 64 maps, none of them trained on

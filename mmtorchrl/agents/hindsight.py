@@ -102,7 +102,8 @@ class HindsightRelabeller:
             self.reset()
 
         prev_end = torch.cat([torch.ones_like(done_f[:, :1]), done_f[:, :-1] | ~valid[:, :-1]], 1)
-        start = torch.cummax(torch.where(valid & prev_end, ar, torch.zeros_like(ar)), 1).values  # first step of each step's episode
+        # the first step of each step's episode
+        start = torch.cummax(torch.where(valid & prev_end, ar, torch.zeros_like(ar)), 1).values
         return window, complete, start, end
 
     def __call__(self, batch: TensorDictBase) -> TensorDictBase:

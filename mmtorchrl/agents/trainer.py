@@ -298,7 +298,8 @@ class Trainer:
                 # the loss's own actor forward on this batch (one, with grad); recomputed if not exactly one
                 if mask is not None:  # a recurrent actor's outputs exist only in the loss's sequence pass
                     if len(pre_activations) != 1:
-                        raise RuntimeError(f"recurrent actor: expected one recorded actor pass, got {len(pre_activations)}")
+                        raise RuntimeError(f"recurrent actor: expected one recorded actor pass, got "
+                                           f"{len(pre_activations)}")
                     w = mask[..., None].to(pre_activations[0].dtype).expand_as(pre_activations[0])
                     total = total + coef * (pre_activations[0].pow(2) * w).sum() / w.sum().clamp(min=1)
                 else:

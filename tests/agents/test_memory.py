@@ -3,13 +3,13 @@ state, the replayed windows (SequenceRelabeller), the masked recurrent TD3 loss,
 and loaded policies."""
 import pytest
 import torch
+from helpers import cfg
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from torchrl.modules import set_recurrent_mode
 
 import mmtorchrl
-from helpers import cfg
 from mmtorchrl import ConfigError
 from mmtorchrl.agents import (
     NetConfig,
@@ -134,8 +134,8 @@ def test_windows_are_consecutive_steps_of_one_episode_and_learn_each_step_once()
     assert learned.unique().numel() == learned.numel()
     done = steps.get(("next", "done")).squeeze(-1)
     finished = set(steps.get(("collector", "traj_ids"))[done].tolist())
-    all_steps = {int(k) for k, t in zip(steps.get(("collector", "traj_ids")) * 1000 + steps.get("step_count").squeeze(-1),
-                                         steps.get(("collector", "traj_ids"))) if int(t) in finished}
+    ids = steps.get(("collector", "traj_ids"))
+    all_steps = {int(k) for k, t in zip(ids * 1000 + steps.get("step_count").squeeze(-1), ids) if int(t) in finished}
     assert set(learned.tolist()) == all_steps
 
 
@@ -203,9 +203,10 @@ def test_masked_steps_do_not_move_the_loss():
     assert abs(value_loss(inside) - ref) > 1e-3
 
 
+@pytest.mark.slow  # builds four trainers
 def test_memory_config_errors_are_one_line(tmp_path):
-    base = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30", "world.width=40",
-            "agent.memory=gru", "agent.mlp_hidden=[32,32]"]
+    base = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30",
+            "world.width=40", "agent.memory=gru", "agent.mlp_hidden=[32,32]"]
     for extra, field in ((["agent.loss=ddpg"], "agent.loss"), (["agent.batch_size=20"], "agent.batch_size"),
                          (["imitation=planner"], "imitation"), (["agent.memory=lstm"], "agent.memory")):
         with pytest.raises(ConfigError, match=field) as e:
@@ -218,7 +219,7 @@ def test_tiny_recurrent_run_trains_checkpoints_resumes_and_loads_as_a_policy(tmp
     ov = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30",
           "world.width=40", "agent.memory=gru", "agent.memory_units=16", "agent.mlp_hidden=[32,32]",
           "replay.seq_len=4", "replay.burn_in=4", "agent.preact_l2=1e-4", "env.max_steps=12",
-          "collector.total_frames=256", "train.logger.backend=none"]
+          "collector.total_frames=256", "agent.batch_size=16", "train.logger.backend=none"]
     s = train(cfg(*ov), run_dir=tmp_path / "run")
     assert s["updates"] > 0
     rec = [h for h in s["history"] if "critic_loss" in h][-1]
@@ -253,3 +254,22 @@ def test_tiny_recurrent_run_trains_checkpoints_resumes_and_loads_as_a_policy(tmp
     again = mmtorchrl.load_policy(tmp_path / "p.pt")
     td0 = env.reset()
     torch.testing.assert_close(again(td0.clone())["action"], policy(td0.clone())["action"])
+    # an update writes each sampled window's largest TD error over its learning steps as its priority
+    sampler, n = tr.replay.sampler, len(tr.replay)
+    assert n > 0 and tr.replay.storage[0].shape == (8,)  # windows of burn_in 4 + seq_len 4
+    before = torch.as_tensor(sampler._sum_tree[torch.arange(n)]).clone()
+    seen, sample = [], tr.replay.sample
+    tr.replay.sample = lambda *a, **k: seen.append(sample(*a, **k)) or seen[-1]
+    tr.update()
+    (batch,) = seen
+    idx = batch.get("index")[:, 0]
+    assert batch.shape == (4, 8) and (batch.get("index") == idx[:, None]).all()  # 16 learning steps / seq_len 4
+    td = (batch.get("td_error").detach() * batch.get("loss_mask")).amax(-1)
+    after = torch.as_tensor(sampler._sum_tree[torch.arange(n)])
+    once = [i for i in idx.unique().tolist() if int((idx == i).sum()) == 1]
+    pos = torch.tensor([int((idx == i).nonzero()[0]) for i in once])
+    torch.testing.assert_close(after[once], ((td[pos] + sampler._eps) ** sampler._alpha).to(after.dtype), rtol=1e-4,
+                               atol=0)
+    untouched = torch.ones(n, dtype=torch.bool)
+    untouched[idx] = False
+    assert untouched.any() and torch.equal(after[untouched], before[untouched])
