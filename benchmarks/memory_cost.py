@@ -37,7 +37,7 @@ VARIANTS = [("feed-forward", ["agent.memory=none"]),
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--threads", type=checked("int>=1"), default=1)
-    ap.add_argument("--fill-frames", type=checked("int>=1"), default=12800,
+    ap.add_argument("--fill-frames", type=checked("int>=1"), default=3840,
                     help="frames trained first to fill the buffer")
     ap.add_argument("--updates", type=checked("int>=1"), default=20, help="updates per timed block")
     ap.add_argument("--repeats", type=checked("int>=1"), default=3, help="timed blocks per variant (the best is kept)")

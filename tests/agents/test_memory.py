@@ -1,9 +1,11 @@
 """Recurrent networks (agent.memory=gru): the GRU actor and critic, the collector carrying the actor's
 state, the replayed windows (SequenceRelabeller), the masked recurrent TD3 loss, training, checkpoints
 and loaded policies."""
+import importlib.util
+
 import pytest
 import torch
-from helpers import cfg
+from helpers import ROOT, cfg
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
@@ -24,6 +26,13 @@ from mmtorchrl.agents.factories import add_memory_primer, make_loss
 from mmtorchrl.agents.trainer import Trainer, train
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout
+
+def _load_benchmark(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
 
 NET = dict(motor="full_control", encoder="cnn_small", memory="gru", memory_units=16, mlp_hidden=[32, 32])
 
@@ -229,6 +238,10 @@ def test_tiny_recurrent_run_trains_checkpoints_resumes_and_loads_as_a_policy(tmp
     # resume continues; a feed-forward config is refused in one line
     more = train(cfg(*ov, "collector.total_frames=384", f"resume={ck}"), run_dir=tmp_path / "run")
     assert more["frames"] == 384
+    # benchmarks/memory_probe.py rebuilds the run's evaluation set: as trained it gives best.pt's own evaluation
+    probe = _load_benchmark("memory_probe").main([str(tmp_path / "run")])
+    assert probe["memory"]["success_rate"] == more["best_eval_success"]
+    assert 0.0 <= probe["wiped"]["success_rate"] <= 1.0
     with pytest.raises(ConfigError, match="agent.memory") as e:
         Trainer(cfg(*ov[:-1], "agent.memory=none", f"resume={ck}"), run_dir=tmp_path / "run")
     assert "\n" not in str(e.value)
