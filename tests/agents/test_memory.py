@@ -27,6 +27,7 @@ from mmtorchrl.agents.trainer import Trainer, train
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout
 
+
 def _load_benchmark(name):
     spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)

@@ -117,9 +117,9 @@ def test_sim_throughput_targets_block(capsys):
 
 @pytest.mark.slow  # three short trainings
 def test_memory_cost_times_feed_forward_and_recurrent_updates():
-    out = _load("memory_cost").main(["--fill-frames", "640", "--updates", "1", "--repeats", "1", "--",
-                                     "env.num_envs=16", "collector.frames_per_batch=320", "collector.warmup_transitions=256",
-                                     "collector.updates_per_batch=1", "agent.batch_size=32", "world.maps=2",
-                                     "world.height=30", "world.width=40", "agent.mlp_hidden=[32,32]"])
+    out = _load("memory_cost").main([
+        "--fill-frames", "640", "--updates", "1", "--repeats", "1", "--", "env.num_envs=16",
+        "collector.frames_per_batch=320", "collector.warmup_transitions=256", "collector.updates_per_batch=1",
+        "agent.batch_size=32", "world.maps=2", "world.height=30", "world.width=40", "agent.mlp_hidden=[32,32]"])
     assert list(out) == ["feed-forward", "gru, burn-in 16", "gru, burn-in 8"]
     assert all(ms > 0 and fps > 0 for ms, fps in out.values())
