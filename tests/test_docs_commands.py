@@ -123,7 +123,7 @@ def test_documented_policies_exist():
     """Every policies=[...] entry of a documented evaluate.py command is a baseline spec that parses or
     a shipped policy name (mmtorchrl.list_pretrained()); checkpoint paths are not checked."""
     from mmtorchrl import list_pretrained
-    from mmtorchrl.controllers.baselines import parse_baseline
+    from mmtorchrl.names import parse_baseline
 
     entries = _policy_entries()
     assert len(entries) > 20

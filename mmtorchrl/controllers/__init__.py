@@ -4,7 +4,7 @@ programs. Training (demonstrations) and evaluation (baselines) both use them."""
 from mmtorchrl._lazy import lazy_exports
 
 _EXPORTS = {"BaselineParams": "mmtorchrl.controllers.params", "BaselinePolicy": "mmtorchrl.controllers.baselines",
-            "make_baseline": "mmtorchrl.controllers.baselines", "parse_baseline": "mmtorchrl.controllers.baselines",
+            "make_baseline": "mmtorchrl.controllers.baselines", "parse_baseline": "mmtorchrl.names",
             "GeodesicPlanner": "mmtorchrl.controllers.planner", "DPSettings": "mmtorchrl.controllers.dp",
             "DPPolicy": "mmtorchrl.controllers.dp", "ChannelDPSettings": "mmtorchrl.controllers.dp_channel"}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -40,7 +40,7 @@ from mmtorchrl.controllers.steering import (
     to_motor_frame,
 )
 from mmtorchrl.errors import ConfigError, shown
-from mmtorchrl.names import BASELINE_KINDS, MOTOR_TYPES, parse_baseline
+from mmtorchrl.names import BASELINE_KINDS
 from mmtorchrl.physics.motors import ACTION_DIMS
 
 DESCENT_LEVELS = (0.0, 0.25, 0.5, 0.75, 1.0)  # v' the descent rule tries
@@ -73,7 +73,8 @@ class BaselinePolicy(torch.nn.Module):
         self.physics = (env.params, env.prepared_map, env.backend)
         self.timed = kind == "timed" or (kind == "auto" and env.task.name == "timed_arrival")
         self.kind = kind
-        rule = {"full_control": "steer", "rotor": "steer", "translator": "descent" if self.descent else "cone"}[self.motor]
+        rules = {"full_control": "steer", "rotor": "steer", "translator": "descent" if self.descent else "cone"}
+        rule = rules[self.motor]
         name = ("planner+" if self.planner else "") + rule + ("+timed" if self.timed else "")
         self.meta = dict(env.meta, kind="baseline", baseline=name, motor=self.motor, R=self.R)
 

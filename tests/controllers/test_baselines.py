@@ -5,12 +5,13 @@ import pytest
 import torch
 
 from mmtorchrl import ConfigError
-from mmtorchrl.controllers.baselines import make_baseline, parse_baseline
+from mmtorchrl.controllers.baselines import make_baseline
 from mmtorchrl.controllers.params import BaselineParams
 from mmtorchrl.controllers.planner import GeodesicPlanner
 from mmtorchrl.controllers.steering import ray_travel
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout, start_state
+from mmtorchrl.names import parse_baseline
 
 
 def _env(motor, n, R=None, world="free_space", task="navigation", seed=0, periodic=False):
