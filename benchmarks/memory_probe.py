@@ -19,8 +19,8 @@ from omegaconf import OmegaConf
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from mmtorchrl.agents.checkpoint import RecurrentPolicy, load_checkpoint, load_policy  # noqa: E402
-from mmtorchrl.agents.curriculum import DistanceCurriculum  # noqa: E402
+from mmtorchrl.agents.checkpoint import RecurrentPolicy, load_checkpoint, load_policy, policy_checkpoint  # noqa: E402
+from mmtorchrl.agents.factories import make_curriculum  # noqa: E402
 from mmtorchrl.agents.selection import make_selection  # noqa: E402
 from mmtorchrl.cli.common import one_line_main  # noqa: E402
 from mmtorchrl.envs.factory import make_env  # noqa: E402
@@ -44,17 +44,10 @@ def main(argv=None) -> dict:
     if not isinstance(policy, RecurrentPolicy):
         raise ConfigError(f"memory_probe: {a.policy!r} is a feed-forward policy (agent.memory=none); it has no "
                           f"state to wipe")
-    path = a.policy
-    if os.path.isdir(path):
-        best = os.path.join(path, "checkpoints", "best.pt")
-        path = best if os.path.isfile(best) else os.path.join(path, "checkpoints", "last.pt")
-    cfg = OmegaConf.create(load_checkpoint(path)["config"])
+    cfg = OmegaConf.create(load_checkpoint(policy_checkpoint(a.policy))["config"])  # the file load_policy read
     cfg.merge_with_dotlist(list(a.overrides))
     env = make_env(cfg)
-    c = cfg.train.curriculum
-    final = DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), float(c.T_d),
-                               min_distance=2 * env.task.threshold).final_distance
-    eval_set = make_selection(cfg, env, None, final).eval_set
+    eval_set = make_selection(cfg, env, None, make_curriculum(cfg, env).final_distance).eval_set
     if eval_set is None:
         raise ConfigError("train.eval.num_episodes: the probe needs an evaluation set; allowed: an integer >= 1")
     out = {"memory": eval_set.run(policy), "wiped": eval_set.run(wiped(policy))}

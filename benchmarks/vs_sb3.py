@@ -231,14 +231,6 @@ def make_eval_set(cfg):
     return FixedEvalSet(lambda **kw: make_env(cfg, **kw), int(e.num_episodes), dist, seed=int(e.seed))
 
 
-def make_curriculum(cfg, env):
-    from mmtorchrl.agents.curriculum import DistanceCurriculum
-
-    c = cfg.train.curriculum
-    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), float(c.T_d), enabled=bool(c.enabled),
-                              min_distance=2 * env.task.threshold)
-
-
 def _timed(fn):
     """(wrapper of fn that accumulates its run time, getter of the total seconds)."""
     total = [0.0]
@@ -313,6 +305,7 @@ def sb3_learner(cfg, side: Side, seed: int, sb3_preact: bool = False):
     from stable_baselines3.common.vec_env import DummyVecEnv
     from stable_baselines3.her import HerReplayBuffer
 
+    from mmtorchrl.agents.factories import make_curriculum
     from mmtorchrl.agents.networks import SmallConvEncoder
     from mmtorchrl.envs.gym import goal_conditioned_target, goal_observation, make_gym_env
 

@@ -224,8 +224,14 @@ def finite_state(*modules) -> bool:
     return True
 
 
-class _PolicyChecks:
-    """What every loaded policy checks: the env (`check_env`) and each call's inputs (`_check_inputs`)."""
+class _LoadedPolicy:
+    """What every loaded policy does beside its module: check an env (`check_env`) and each call's inputs,
+    and act without building a graph."""
+
+    def forward(self, tensordict, *args, **kwargs):
+        self._check_inputs(tensordict)
+        with torch.no_grad():
+            return super().forward(tensordict, *args, **kwargs)
 
     def check_env(self, env):
         m = getattr(env, "base_env", env)
@@ -247,7 +253,7 @@ class _PolicyChecks:
                               f"env actions have size {old.shape[-1]}")
 
 
-class Policy(_PolicyChecks, TensorDictModule):
+class Policy(_LoadedPolicy, TensorDictModule):
     """Deterministic trained actor: `td = policy(td)` writes td["action"] from a MotorEnv tensordict.
 
     `meta` (motor, R, world, task, W, lam) says what it was trained for; `check_env(env)` verifies
@@ -259,13 +265,8 @@ class Policy(_PolicyChecks, TensorDictModule):
         self.net = net
         self.meta = dict(meta)
 
-    def forward(self, tensordict, *args, **kwargs):
-        self._check_inputs(tensordict)
-        with torch.no_grad():
-            return super().forward(tensordict, *args, **kwargs)
 
-
-class RecurrentPolicy(_PolicyChecks, TensorDictSequential):
+class RecurrentPolicy(_LoadedPolicy, TensorDictSequential):
     """A trained recurrent actor (agent.memory=gru) as a policy, with Policy's checks. Its state rides in
     the tensordict: each call reads "actor_rs" (zero at an episode's first step: "is_init" =
     step_count == 0) and writes ("next", "actor_rs"), which env.step keeps and step_mdp brings to the
@@ -277,10 +278,20 @@ class RecurrentPolicy(_PolicyChecks, TensorDictSequential):
         self.net = net
         self.meta = dict(meta)
 
-    def forward(self, tensordict, *args, **kwargs):
-        self._check_inputs(tensordict)
-        with torch.no_grad():
-            return super().forward(tensordict, *args, **kwargs)
+
+def policy_checkpoint(path_or_name) -> Path:
+    """What load_policy reads for `path_or_name`: a checkpoint file, a run dir (its checkpoints/best.pt; a run
+    without one: its dir, which load_checkpoint reads as its last.pt) or a shipped name's file."""
+    p = Path(str(path_or_name))
+    if not path_exists(p) and str(path_or_name) in list_pretrained():  # as names.check_policy_spec looks it up
+        return PRETRAINED_DIR / f"{path_or_name}.pt"
+    if not path_exists(p):
+        names = ", ".join(list_pretrained()) or "none shipped yet"
+        raise ConfigError(f"load_policy: {shown(str(path_or_name), 80)} is neither a checkpoint file nor a pretrained "
+                          f"name ({names})")
+    if p.is_dir() and (p / "checkpoints" / "best.pt").is_file():  # a run: its best evaluation, not its latest
+        return p / "checkpoints" / "best.pt"
+    return p
 
 
 def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) -> Policy:
@@ -291,15 +302,7 @@ def load_policy(path_or_name, device="cpu", env=None, actor: str | None = None) 
     for a best.pt, online otherwise. A policy file holds one actor, which it loads."""
     if actor is not None and actor not in ACTORS:
         raise ConfigError(f"load_policy: unknown actor {actor!r}; allowed: {', '.join(ACTORS)}")
-    p = Path(str(path_or_name))
-    if not path_exists(p) and str(path_or_name) in list_pretrained():  # as names.check_policy_spec looks it up
-        p = PRETRAINED_DIR / f"{path_or_name}.pt"
-    elif not path_exists(p):
-        names = ", ".join(list_pretrained()) or "none shipped yet"
-        raise ConfigError(f"load_policy: {shown(str(path_or_name), 80)} is neither a checkpoint file nor a pretrained "
-                          f"name ({names})")
-    if p.is_dir() and (p / "checkpoints" / "best.pt").is_file():  # a run: its best evaluation, not its latest
-        p = p / "checkpoints" / "best.pt"
+    p = policy_checkpoint(path_or_name)
     ckpt = load_checkpoint(p, map_location=device)
     try:
         net = NetConfig(**ckpt["net"])

@@ -14,6 +14,7 @@ from torchrl.modules import GRUModule, OrnsteinUhlenbeckProcessModule
 from torchrl.modules.utils import get_primers_from_module
 from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
+from mmtorchrl.agents.curriculum import DistanceCurriculum
 from mmtorchrl.agents.hindsight import RELABEL_KEYS, HindsightRelabeller, SequenceRelabeller
 from mmtorchrl.agents.networks import Actor, Critic, NetConfig, recurrent_network
 from mmtorchrl.errors import ConfigError, shown
@@ -29,6 +30,14 @@ def make_train_env(base_env):
     """MotorEnv + InitTracker (OU noise resets per env at episode start) + RewardSum (episode return).
     The env counts steps and truncates itself, so no StepCounter."""
     return TransformedEnv(base_env, Compose(InitTracker(), RewardSum()))
+
+
+def make_curriculum(cfg, env) -> DistanceCurriculum:
+    """The distance curriculum of cfg.train.curriculum for `env` (its world size; targets no nearer than
+    twice the arrival threshold)."""
+    c = cfg.train.curriculum
+    return DistanceCurriculum(env.world_size, float(c.T_s), float(c.T_e), float(c.T_d), enabled=bool(c.enabled),
+                              min_distance=2 * env.task.threshold)
 
 
 # ====================================================================

@@ -116,24 +116,31 @@ class HindsightRelabeller:
             real.set("her_source", torch.stack([env_i, step_t, step_t], -1))
         if self.her_ratio == 0.0 or env_i.numel() == 0:
             return real
-        k = self.copies_per_transition
-        k_int = int(k)
-        reps = [torch.ones_like(env_i, dtype=torch.bool)] * k_int
-        if k - k_int > 1e-9:
-            reps.append(torch.rand(env_i.shape, device=dev, generator=self.generator) < (k - k_int))
-        src = torch.cat([torch.nonzero(r).squeeze(-1) for r in reps]) if reps else env_i[:0]
+        src = self._copies(env_i)
         ei, st = env_i[src], step_t[src]
-        last = end[ei, st]
-        if self.strategy == "final":
-            gt = last
-        else:
-            u = torch.rand(st.shape, device=dev, generator=self.generator)
-            gt = torch.minimum(st + (u * (last - st + 1).to(u.dtype)).long(), last)
+        gt = self._goal_steps(st, end[ei, st])
         goal = window.get(("next", "achieved_goal"))[ei, gt]
         her = self.relabel(window[ei, st], goal)
         if self.with_source:
             her.set("her_source", torch.stack([ei, st, gt], -1))
         return torch.cat([real, her], 0)
+
+    def _copies(self, items: torch.Tensor) -> torch.Tensor:
+        """Indices into `items` of the relabelled copies: copies_per_transition of each on average (its
+        whole part for every item, the fraction drawn per item)."""
+        k = self.copies_per_transition
+        k_int = int(k)
+        reps = [torch.ones_like(items, dtype=torch.bool)] * k_int
+        if k - k_int > 1e-9:
+            reps.append(torch.rand(items.shape, device=items.device, generator=self.generator) < (k - k_int))
+        return torch.cat([torch.nonzero(r).squeeze(-1) for r in reps]) if reps else items[:0]
+
+    def _goal_steps(self, first: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+        """The step whose achieved position becomes the goal: uniform in [first, last] ("future"), or last."""
+        if self.strategy == "final":
+            return last
+        u = torch.rand(first.shape, device=first.device, generator=self.generator)
+        return torch.minimum(first + (u * (last - first + 1).to(u.dtype)).long(), last)
 
     def relabel(self, td: TensorDictBase, goal: torch.Tensor) -> TensorDictBase:
         """Copy of transitions `td` (flat) with desired goal `goal`, everything goal-derived recomputed."""
@@ -193,17 +200,8 @@ class SequenceRelabeller(HindsightRelabeller):
         real = self._finish(real, valid, learn, relabelled=False)
         if self.her_ratio == 0.0 or env_i.numel() == 0:
             return real
-        k = self.copies_per_transition
-        reps = [torch.ones_like(env_i, dtype=torch.bool)] * int(k)
-        if k - int(k) > 1e-9:
-            reps.append(torch.rand(env_i.shape, device=dev, generator=self.generator) < (k - int(k)))
-        src = torch.cat([torch.nonzero(r).squeeze(-1) for r in reps])
-        lo, hi = a[src], last[src, 0]
-        if self.strategy == "final":
-            g = hi
-        else:
-            u = torch.rand(lo.shape, device=dev, generator=self.generator)
-            g = torch.minimum(lo + (u * (hi - lo + 1).to(u.dtype)).long(), hi)
+        src = self._copies(env_i)
+        g = self._goal_steps(a[src], last[src, 0])
         goal = window.get(("next", "achieved_goal"))[env_i[src], g]
         her = self.relabel(window[rows[src], steps[src].clamp(max=L - 1)], goal[:, None].expand(-1, self.length, -1))
         return torch.cat([real, self._finish(her, valid[src], learn[src], relabelled=True)], 0)

@@ -161,39 +161,53 @@ def _with_mirror(target, sensor, time):
     return pair(target, mt), pair(sensor, ms), pair(time, time)
 
 
+def _vector_size(cfg: NetConfig, encoder, extra_in: int = 0) -> int:
+    """The width of `_vector`: target (+ time, + extra_in action dims) (+ the flat sensor for mlp_sensor,
+    the conv features for cnn_small; the paper conv net's features are merged later, not here)."""
+    n_img = {"mlp_sensor": cfg.sensor_size ** 2, "cnn_small": getattr(encoder, "out_features", 0)}
+    return 2 + (1 if cfg.use_time else 0) + extra_in + n_img.get(cfg.encoder, 0)
+
+
+def _vector(cfg: NetConfig, encoder, target, sensor, time, action=None):
+    """cat(target * scale [, time * scale] [, action] [, flat sensor: mlp_sensor] [, conv features: cnn_small])."""
+    parts = [target * cfg.target_scale]
+    if cfg.use_time:
+        parts.append(time * cfg.time_scale)
+    if action is not None:
+        parts.append(action)
+    if cfg.encoder == "mlp_sensor":
+        parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
+    if cfg.encoder == "cnn_small":
+        parts.append(encoder(sensor))
+    return torch.cat(parts, -1)
+
+
+def _mlp(n: int, hidden, out: int) -> nn.Sequential:
+    layers = []
+    for h in hidden:
+        layers += [nn.Linear(n, h), nn.ReLU()]
+        n = h
+    return nn.Sequential(*layers, nn.Linear(n, out))
+
+
 class _Body(nn.Module):
     """Shared layout of actor and critic: encoder(sensor) (+) FC(target [+ action]) -> FC -> out."""
 
     def __init__(self, cfg: NetConfig, extra_in: int, out: int):
         super().__init__()
         self.cfg = cfg
-        n_vec = 2 + (1 if cfg.use_time else 0) + extra_in
         if cfg.encoder == "cnn":
             self.encoder = PaperConvEncoder(cfg.sensor_size, cfg.channels_last)
-            self.vec = nn.Sequential(nn.Linear(n_vec, cfg.target_units), nn.ReLU())
+            self.vec = nn.Sequential(nn.Linear(_vector_size(cfg, None, extra_in), cfg.target_units), nn.ReLU())
             self.head = nn.Sequential(nn.Linear(self.encoder.out_features + cfg.target_units, cfg.merge_units),
                                       nn.ReLU(), nn.Linear(cfg.merge_units, out))
         else:  # mlp: target (+ time, action); mlp_sensor: also the W x W sensor, flattened;
             # cnn_small: also the small conv encoder's features
             self.encoder = SmallConvEncoder(cfg.sensor_size) if cfg.encoder == "cnn_small" else None
-            n_img = {"mlp_sensor": cfg.sensor_size ** 2, "cnn_small": getattr(self.encoder, "out_features", 0)}
-            layers, n = [], n_vec + n_img.get(cfg.encoder, 0)
-            for h in cfg.mlp_hidden:
-                layers += [nn.Linear(n, h), nn.ReLU()]
-                n = h
-            self.head = nn.Sequential(*layers, nn.Linear(n, out))
+            self.head = _mlp(_vector_size(cfg, self.encoder, extra_in), cfg.mlp_hidden, out)
 
     def features(self, target, sensor, time, action=None):
-        parts = [target * self.cfg.target_scale]
-        if self.cfg.use_time:
-            parts.append(time * self.cfg.time_scale)
-        if action is not None:
-            parts.append(action)
-        if self.cfg.encoder == "mlp_sensor":
-            parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
-        if self.cfg.encoder == "cnn_small":
-            parts.append(self.encoder(sensor))
-        vec = torch.cat(parts, -1)
+        vec = _vector(self.cfg, self.encoder, target, sensor, time, action)
         if self.cfg.encoder != "cnn":
             return self.head(vec)
         return self.head(torch.cat([self.encoder(sensor), self.vec(vec)], -1))
@@ -295,28 +309,11 @@ class _Features(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.encoder = SmallConvEncoder(cfg.sensor_size) if cfg.encoder == "cnn_small" else None
-        n_img = {"mlp_sensor": cfg.sensor_size ** 2, "cnn_small": getattr(self.encoder, "out_features", 0)}
-        n = 2 + (1 if cfg.use_time else 0) + n_img.get(cfg.encoder, 0)
-        self.fc = nn.Sequential(nn.Linear(n, cfg.mlp_hidden[0]), nn.ReLU())
+        self.fc = nn.Sequential(nn.Linear(_vector_size(cfg, self.encoder), cfg.mlp_hidden[0]), nn.ReLU())
 
     def forward(self, target, *rest):
         sensor, time = _split_rest(self.cfg, rest)
-        parts = [target * self.cfg.target_scale]
-        if self.cfg.use_time:
-            parts.append(time * self.cfg.time_scale)
-        if self.cfg.encoder == "mlp_sensor":
-            parts.append(sensor.reshape(*sensor.shape[:-3], -1).to(target.dtype))
-        if self.encoder is not None:
-            parts.append(self.encoder(sensor))
-        return self.fc(torch.cat(parts, -1))
-
-
-def _mlp(n: int, hidden, out: int) -> nn.Sequential:
-    layers = []
-    for h in hidden:
-        layers += [nn.Linear(n, h), nn.ReLU()]
-        n = h
-    return nn.Sequential(*layers, nn.Linear(n, out))
+        return self.fc(_vector(self.cfg, self.encoder, target, sensor, time))
 
 
 class RecurrentActorHead(_Squashed):

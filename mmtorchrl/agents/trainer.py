@@ -30,11 +30,11 @@ from mmtorchrl.agents.checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
-from mmtorchrl.agents.curriculum import DistanceCurriculum
 from mmtorchrl.agents.factories import (
     add_memory_primer,
     make_actor_critic,
     make_collector,
+    make_curriculum,
     make_exploration_policy,
     make_loss,
     make_net_config,
@@ -129,9 +129,7 @@ class Trainer:
                               f"{cfg.agent.memory} allows imitation=none")
         self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
         self.her = make_relabeller(cfg, self.env, memory=memory)
-        c = t.curriculum
-        self.curriculum = DistanceCurriculum(self.env.world_size, float(c.T_s), float(c.T_e), float(c.T_d),
-                                             enabled=bool(c.enabled), min_distance=2 * self.env.task.threshold)
+        self.curriculum = make_curriculum(cfg, self.env)
         self.frames, self.updates, self.history = 0, 0, []  # history: per-iteration scalars (also what tests read)
         self.resumed_from, self.interrupted, self.stop_signal = None, False, None  # request_stop sets the last two
         self.selection = make_selection(cfg, self.env, self.actor, self.curriculum.final_distance)  # best.pt
