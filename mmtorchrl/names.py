@@ -8,7 +8,7 @@ from pathlib import Path
 from mmtorchrl.errors import ConfigError, shown
 
 MOTOR_TYPES = ("full_control", "rotor", "translator")
-BASELINE_KINDS = ("auto", "steer", "cone", "planner", "timed", "dp")
+BASELINE_KINDS = ("auto", "steer", "cone", "planner", "explorer", "timed", "dp")
 EXPERIMENTS = ("policy_maps", "steering", "local", "free_space", "localization", "channels", "timed_arrival",
                "generalisation")
 FAMILIES = ("obstacles", "porous", "maze", "channel")  # generated worlds (mmtorchrl/physics/generators.py)

@@ -54,8 +54,9 @@ def make_demonstrator(cfg, env) -> DemoActor:
     from mmtorchrl.names import BASELINE_KINDS
 
     im = cfg.imitation
-    keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else [])
     kind = str(im.get("demonstrator", "auto"))
+    keys = ["pose", "desired_goal"] + (["time"] if env.task.name == "timed_arrival" else []) + (
+        ["step_count"] if kind == "explorer" else [])  # the explorer forgets its map where an episode starts
     if kind not in BASELINE_KINDS:
         raise ConfigError(f"imitation.demonstrator: unknown baseline kind {shown(kind)}; "
                           f"allowed: {', '.join(BASELINE_KINDS)}")

@@ -16,12 +16,16 @@ measured figures and the sweeps behind every default below):
   cannot steer, uses "descent" instead (`translator_rule`): it tries v' in {0, 1/4, ..., 1} through
   one noise-free env physics step (walls included) and takes the one that lowers the field's
   distance to go the most, or stays put when none lowers it.
+- explorer (maps; `mmtorchrl.controllers.explorer`): the planner on the obstacles the motor's own
+  sensor crops have shown it since its episode began, every unseen pixel counted free, replanned
+  when a crop shows a new obstacle: a local sensor with perfect memory.
 - timed (timed_arrival task): wait outside the arrival circle and go in at T_c. full_control and
   translator hold at d_hold until the last control step before T_c; a rotor, which cannot stop,
   loiters in a band around the target and heads in once its estimated travel time reaches T_c.
 
-Baselines read the global pose and goal from the tensordict (and the planner the whole map):
-they are classical controllers with full state, not observation-only agents.
+Baselines read the global pose and goal from the tensordict (and the planner the whole map, the
+explorer what its crops sampled of it): classical controllers with full state, not observation-only
+agents.
 """
 from __future__ import annotations
 
@@ -30,6 +34,7 @@ from dataclasses import replace
 import torch
 
 from mmtorchrl.config_rules import check_given
+from mmtorchrl.controllers.explorer import ExplorerBaseline
 from mmtorchrl.controllers.params import BaselineParams
 from mmtorchrl.controllers.planner import GeodesicPlanner
 from mmtorchrl.controllers.steering import (
@@ -54,8 +59,8 @@ class BaselinePolicy(torch.nn.Module):
         super().__init__()
         if kind not in BASELINE_KINDS:
             raise ConfigError(f"baseline kind: unknown {shown(kind)}; allowed: {', '.join(BASELINE_KINDS)}")
-        if kind == "dp":
-            raise ConfigError("baseline kind 'dp' is built by make_baseline(env, 'dp') (mmtorchrl.controllers.dp)")
+        if kind in ("dp", "explorer"):
+            raise ConfigError(f"baseline kind {kind!r} is built by make_baseline(env, {kind!r})")
         self.motor = env.motor
         self.params = params or BaselineParams()
         self.v_max = env.params.v_max
@@ -148,8 +153,12 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
     """Baseline bound to `env`; params override BaselineParams fields. kind "dp": the dynamic-
     programming controller of `mmtorchrl.controllers.dp` (free space), with the steer/cone rule as fallback;
     in the square or cross channel the transport DP of `mmtorchrl.controllers.dp_channel` for targets far
-    ahead along +y, with the planner for the others (ChannelHybridPolicy)."""
+    ahead along +y, with the planner for the others (ChannelHybridPolicy). kind "explorer": an
+    ExplorerBaseline (`mmtorchrl.controllers.explorer`), one per map of a MapStack."""
     check_given(BaselineParams, params, "baseline")
+    if kind == "explorer" and env.prepared_map is None:
+        raise ConfigError("baseline:explorer needs a map world (square_channel, cross_channel, world=random or a "
+                          "map file); in free space it is baseline:steer")
     maps = getattr(env.prepared_map, "maps", None)  # a MapStack: one generated map per motor
     if maps is not None and len(maps) > 1:
         if kind == "dp":
@@ -164,6 +173,9 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
                               "channel; the channel DP runs with ChannelDPSettings' defaults")
         planner = BaselinePolicy(env, "planner", replace(BaselineParams(), **params))
         return ChannelHybridPolicy(env, planner, dp_settings)
+    if kind == "explorer":
+        p = replace(BaselineParams(), **params)
+        return ExplorerBaseline(env, lambda omap: BaselinePolicy(_OneMapView(env, omap), "planner", p))
     if kind == "dp":
         from mmtorchrl.controllers.dp import DPPolicy
 
@@ -173,11 +185,12 @@ def make_baseline(env, kind: str = "auto", dp_settings=None, **params):
 
 
 class _OneMapView:
-    """What a BaselinePolicy reads of an env, with one map of its MapStack as the world."""
+    """What a BaselinePolicy reads of an env, with another map as the world: one of its MapStack, or
+    what an explorer's motor has seen of it."""
 
     def __init__(self, env, omap):
         self.motor, self.params, self.task, self.backend = env.motor, env.params, env.task, env.backend
-        self.meta, self.prepared_map = env.meta, omap
+        self.meta, self.prepared_map, self.sensor_size = env.meta, omap, env.sensor_size
 
 
 class PerMapBaseline(torch.nn.Module):
@@ -188,8 +201,12 @@ class PerMapBaseline(torch.nn.Module):
     def __init__(self, env, kind: str, params: BaselineParams):
         super().__init__()
         self.index = env.map_index
-        self.policies = torch.nn.ModuleList(BaselinePolicy(_OneMapView(env, m), kind, params)
-                                            for m in env.prepared_map.maps)
+        def make(view):
+            if kind != "explorer":
+                return BaselinePolicy(view, kind, params)
+            return ExplorerBaseline(view, lambda omap: BaselinePolicy(_OneMapView(view, omap), "planner", params))
+
+        self.policies = torch.nn.ModuleList(make(_OneMapView(env, m)) for m in env.prepared_map.maps)
         self.rows = [torch.nonzero(self.index == k).squeeze(-1) for k in range(len(self.policies))]
         self.motor = env.motor
         self.meta = dict(self.policies[0].meta, maps=len(self.policies))
@@ -199,7 +216,8 @@ class PerMapBaseline(torch.nn.Module):
         if td.batch_dims != 1 or n != self.index.numel():
             raise ConfigError(f"baseline: with world.maps > 1 it acts on the env's whole batch of {self.index.numel()} "
                               f"motors (each in its own map); got a batch of {tuple(td.batch_size)}")
-        state = td.select(*(k for k in ("pose", "desired_goal", "time") if k in td.keys()))  # what baselines read
+        state = td.select(*(k for k in ("pose", "desired_goal", "time", "step_count")
+                            if k in td.keys()))  # what baselines read
         pose = state.get("pose")
         action = torch.empty(n, ACTION_DIMS[self.motor], dtype=pose.dtype, device=pose.device)
         for rows, policy in zip(self.rows, self.policies):

@@ -40,11 +40,11 @@ OTHER_COLOUR = "tab:brown"  # a rotor of another turning radius
 
 def line_style(label: str) -> dict:
     """color and linestyle of a controller's curve from its label "<motor> (<name>)": the motor's
-    colour; "(baseline)" and "(planner)" (classical) dashed, "(DP)" (optimal) dotted, anything else
+    colour; "(baseline)", "(planner)" and "(explorer)" (classical) dashed, "(DP)" (optimal) dotted, anything else
     (learned) solid."""
     motor, _, rest = str(label).partition(" (")
     kind = rest.rstrip(")")
-    ls = "--" if kind in ("baseline", "planner") else ":" if kind == "DP" else "-"
+    ls = "--" if kind in ("baseline", "planner", "explorer") else ":" if kind == "DP" else "-"
     return {"color": MOTOR_COLOURS.get(motor, OTHER_COLOUR), "linestyle": ls}
 
 

@@ -93,7 +93,7 @@ def resolve_policy(spec, device="cpu", default_motor: str = "full_control", base
                 dp = DPSettings.resolve(env.task.name, env.params, **dp_params)
             return make_baseline(env, k, dp_settings=dp, **params)
 
-        label = f"{motor_label(motor, R)} ({'DP' if kind == 'dp' else 'baseline'})"
+        label = f"{motor_label(motor, R)} ({dict(dp='DP', explorer='explorer').get(kind, 'baseline')})"
         return PolicyEntry(spec, label, meta, make, True, dict(kind=kind))
     policy = load_learned(spec, device)
     meta = dict(getattr(policy, "meta", {}) or {})

@@ -318,22 +318,28 @@ class MapStack(_Lookups):
         return self._free_points[key]
 
 
+def pad_grid(g: torch.Tensor, periodic: bool, pad: int) -> torch.Tensor:
+    """(H, W) uint8 map -> (H + 2 pad, W + 2 pad): obstacles outside it, or along y the map's wrapped
+    copies when periodic."""
+    H, W = g.shape
+    padded = torch.ones(H + 2 * pad, W + 2 * pad, dtype=torch.uint8, device=g.device)
+    if periodic:
+        reps = int(math.ceil(pad / W))
+        tiled = torch.cat([g] * (2 * reps + 1), dim=1)
+        c0 = reps * W - pad
+        padded[pad:pad + H, :] = tiled[:, c0:c0 + W + 2 * pad]
+    else:
+        padded[pad:pad + H, pad:pad + W] = g
+    return padded
+
+
 def prepare_map(grid, periodic: bool = False, sensor_size: int = 30, res: int = 4, device="cpu") -> ObstacleMap:
     """Precompute padding and the clearance grid for a binary map (numpy or tensor)."""
     g = torch.as_tensor(np.asarray(grid), dtype=torch.uint8)
     H, W = g.shape
     # Sensor samples lie within (W-1)/2 * sqrt(2) of the motor; the force window within 2 (+rounding).
     pad = max(4, int(math.ceil((sensor_size - 1) / 2 * math.sqrt(2.0))) + 2)
-    if periodic:
-        reps = int(math.ceil(pad / W))
-        tiled = torch.cat([g] * (2 * reps + 1), dim=1)
-        c0 = reps * W - pad
-        mid = tiled[:, c0:c0 + W + 2 * pad]
-        padded = torch.ones(H + 2 * pad, W + 2 * pad, dtype=torch.uint8)
-        padded[pad:pad + H, :] = mid
-    else:
-        padded = torch.ones(H + 2 * pad, W + 2 * pad, dtype=torch.uint8)
-        padded[pad:pad + H, pad:pad + W] = g
+    padded = pad_grid(g, periodic, pad)
     clearance = _clearance_grid(padded, pad, H, W, res)
     if not bool((clearance >= CONTACT + 0.5 / res * math.sqrt(2.0)).any()):
         raise ConfigError("world: map has no free space where a motor (radius 1a) fits: "

@@ -30,6 +30,19 @@ def sensor_crop(omap: ObstacleMap | MapStack, pose: torch.Tensor, W: int = 30, b
     check_index(omap, index, pose.shape[0])
     if use_numba(pose.device, backend):
         return sensor_crop_numba(omap, pose, W, index)
+    xi, yi = sensor_cells(omap, pose, W)
+    Hp, Wp = omap.padded.shape[-2:]
+    flat = xi * Wp + yi
+    if index is not None:  # the motor's own map in the stack
+        flat += (index * (Hp * Wp))[:, None, None]
+    img = omap.padded.reshape(-1)[flat]
+    return img.unsqueeze(1)
+
+
+def sensor_cells(omap: ObstacleMap | MapStack, pose: torch.Tensor, W: int = 30) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, 3) poses -> the cells of `omap.padded` the crop samples, row and column indices (N, W, W).
+    Cell (i, j) is the map's pixel (i - pad, j - pad), outside the map beyond its edges or, for a
+    periodic map, the pixel (i - pad, (j - pad) mod W) of a wrapped copy along y."""
     f, r = sensor_offsets(W, pose.device, pose.dtype)
     c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
     x0 = pose[:, 0] + omap.pad + 0.5  # +0.5 so that truncation below rounds to nearest
@@ -38,13 +51,7 @@ def sensor_crop(omap: ObstacleMap | MapStack, pose: torch.Tensor, W: int = 30, b
     xs = (x0[:, None] + f[None] * c[:, None])[:, :, None] + (r[None] * s[:, None])[:, None, :]
     ys = (y0[:, None] + f[None] * s[:, None])[:, :, None] - (r[None] * c[:, None])[:, None, :]
     Hp, Wp = omap.padded.shape[-2:]
-    xi = xs.floor().long().clamp_(0, Hp - 1)
-    yi = ys.floor().long().clamp_(0, Wp - 1)
-    flat = xi * Wp + yi
-    if index is not None:  # the motor's own map in the stack
-        flat += (index * (Hp * Wp))[:, None, None]
-    img = omap.padded.reshape(-1)[flat]
-    return img.unsqueeze(1)
+    return xs.floor().long().clamp_(0, Hp - 1), ys.floor().long().clamp_(0, Wp - 1)
 
 
 def local_target(pose: torch.Tensor, goal: torch.Tensor, max_range: float = 30.0) -> torch.Tensor:
