@@ -140,3 +140,20 @@ def test_it_needs_a_map_and_is_built_by_make_baseline():
     with pytest.raises(ConfigError, match=r"^baseline kind 'explorer' is built by make_baseline\(env, 'explorer'\)$"):
         BaselinePolicy(env, "explorer")
     assert resolve_policy("baseline:explorer@rotor_R1").label == "rotor R=1 (explorer)"
+
+
+def test_it_demonstrates_for_imitation_with_the_step_count_it_resets_on():
+    from omegaconf import OmegaConf
+
+    from mmtorchrl.agents.imitation import make_demonstrator
+
+    env = MotorEnv("full_control", world="random", world_options={**MAZE, "maps": 2}, num_envs=2, max_steps=None)
+    demo = make_demonstrator(OmegaConf.create({"imitation": {"demonstrator": "explorer"}}), env)
+    assert "step_count" in demo.in_keys
+    td = env.reset()
+    reference = make_baseline(env, "explorer")
+    for _ in range(3):
+        out = demo(td.clone())
+        assert torch.equal(out["demo_action"], reference(td.clone())["action"])
+        td = env.step(out)["next"]
+    assert all(bool(p.known.any()) for p in demo.baseline.policies)
