@@ -48,6 +48,7 @@ TRAIN_RULES = {
     "agent.noise.sigma": ">=0", "agent.noise.theta": ">=0", "agent.noise.dt": ">0",
     "agent.noise.eps_init": ">=0", "agent.noise.eps_end": ">=0", "agent.noise.anneal_frames": "int>=0|null",
     "agent.td3.policy_noise": ">=0", "agent.td3.noise_clip": ">=0", "agent.td3.actor_delay": "int>=1",
+    "agent.critic_warmup": "int>=0",
     "train.eval.transport_runs": "int>=0",
     "motor.total_frames": "int>=1",  # before collector.total_frames, its default: a bad value is named where it was given
     "collector.total_frames": "int>=1", "collector.frames_per_batch": "int>=1",

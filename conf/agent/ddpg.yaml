@@ -20,6 +20,8 @@ preact_l2: 0.0         # weight of the actor's mean squared pre-activation (tanh
 batch_size: 256        # minibatch size B (Table 1: 64; fewer, larger updates learn faster per CPU second)
 init_policy: null      # a shipped policy, a policy/checkpoint file or a run dir: the actor starts from its weights
                        # (fine-tuning; the same network needed), the critic and optimisers afresh; null = from scratch
+critic_warmup: 0       # the first this many gradient updates train the critic only (the actor stays as it is): a
+                       # fine-tuned actor (init_policy) is not dragged by a critic that starts afresh
 noise:                 # Ornstein-Uhlenbeck exploration noise, one process per env and action dimension
   sigma: 0.5           # volatility (Table 1)
   theta: 0.15          # mean reversion speed (Table 1)

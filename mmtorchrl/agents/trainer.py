@@ -286,10 +286,11 @@ class Trainer:
         # TD3 delays the actor and target updates; its actor loss (like DDPG's) sees detached critic
         # parameters, so one backward of the sum gives both gradients.
         actor_step = not td3 or self.updates % int(self.cfg.agent.td3.actor_delay) == 0
+        learn_actor = actor_step and self.updates >= int(self.cfg.agent.get("critic_warmup", 0))
         self.opt_critic.zero_grad(set_to_none=True)
         self.opt_actor.zero_grad(set_to_none=True)
         total, bc = value_loss, None
-        if actor_step:
+        if learn_actor:
             total = total + out["loss_actor"]
             if coef:
                 # keeps tanh/sigmoid out of saturation (a saturated actor gets no gradient: bang-bang policies)
@@ -310,8 +311,9 @@ class Trainer:
         self.check_finite({"critic loss": float(value_loss.detach()), "actor loss": float(out["loss_actor"].detach())})
         total.backward()
         self.opt_critic.step()
-        if actor_step:
+        if learn_actor:
             self.opt_actor.step()
+        if actor_step:  # during the critic's warm-up the targets still follow (the actor's stays where it is)
             self.target_updater.step()
         td_error = batch.get("td_error")
         if mask is not None:  # a window's priority: its largest TD error over the steps it learns on

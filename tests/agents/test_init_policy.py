@@ -51,3 +51,20 @@ def test_fine_tuning_evaluates_the_starting_policy_first(tmp_path):
     assert out["best_eval_success"] >= start["success_rate"] and (tmp_path / "c" / "checkpoints" / "best.pt").exists()
     plain = train(cfg("train.logger.backend=none"), run_dir=tmp_path / "b")
     assert plain["history"][0]["frames"] > 0  # a run from scratch has nothing to evaluate at frame 0
+
+
+def test_during_the_critics_warm_up_only_the_critic_learns(tmp_path):
+    """agent.critic_warmup: the first updates leave the actor and its target as they are, train the critic."""
+    warm = Trainer(cfg("train.logger.backend=none", "agent.critic_warmup=1000000"), run_dir=tmp_path / "w")
+    plain = Trainer(cfg("train.logger.backend=none"), run_dir=tmp_path / "p")
+    start_actor, start_critic = _weights(warm.actor.module), _weights(warm.critic)
+    start_target = warm.loss.target_actor_network_params.clone()
+    warm.run()
+    plain.run()
+    assert warm.updates == plain.updates > 0
+    assert all(torch.equal(start_actor[k], v) for k, v in _weights(warm.actor.module).items())
+    assert (warm.loss.target_actor_network_params == start_target).all()
+    assert not all(torch.equal(start_critic[k], v) for k, v in _weights(warm.critic).items())
+    assert not all(torch.equal(start_actor[k], v) for k, v in _weights(plain.actor.module).items())  # it can fail
+    with pytest.raises(ConfigError, match=r"^agent.critic_warmup: "):
+        Trainer(cfg("train.logger.backend=none", "agent.critic_warmup=-1"), run_dir=tmp_path / "x")
