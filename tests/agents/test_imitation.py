@@ -329,4 +329,4 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
         # the same number of collected batches (square_full_control's ${imitation.frames} ends within one)
         batches = [-(-c["collector"]["total_frames"] // c["collector"]["frames_per_batch"]) for c in (recipe, trained)]
         assert batches[0] == batches[1], (name, batches)
-    assert with_demonstrations == 16  # all but free_translator, maps_rotor_R1 and maps_translator
+    assert with_demonstrations == 17  # all but free_translator and maps_translator
