@@ -46,6 +46,7 @@ def test_update_cost_runs_every_variant_and_restores_the_trainer():
 @pytest.mark.slow
 @pytest.mark.parametrize("script, args, line", [  # one per script: its `__main__` block, in a process of its own
     ("gpu_scale.py", ["--sizes", "0"], "gpu_scale.py: error: argument --sizes: must be an integer >= 1, got '0'"),
+    ("explorer_cost.py", ["--maps", "2"], "error: world.family: mixed needs world.maps >= 4"),
     ("sim_throughput.py", ["--worlds", "moon"], "error: world: unknown world 'moon'; allowed:"),
     ("soak.py", ["--worlds", "free_space"], "error: --worlds: 'free_space' has no walls to soak; allowed:"),
     ("update_cost.py", ["--repeats", "0"], "update_cost.py: error: argument --repeats: must be an integer >= 1"),
@@ -123,3 +124,8 @@ def test_memory_cost_times_feed_forward_and_recurrent_updates():
         "agent.batch_size=32", "world.maps=2", "world.height=30", "world.width=40", "agent.mlp_hidden=[32,32]"])
     assert list(out) == ["feed-forward", "gru, burn-in 16", "gru, burn-in 8"]
     assert all(ms > 0 and fps > 0 for ms, fps in out.values())
+
+
+def test_explorer_cost_times_the_planner_and_the_explorer():
+    out = _load("explorer_cost").main(["--maps", "4", "--steps", "1"])
+    assert list(out) == ["planner", "explorer"] and all(s > 0 for s in out.values())
