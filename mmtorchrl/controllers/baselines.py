@@ -18,7 +18,7 @@ measured figures and the sweeps behind every default below):
   distance to go the most, or stays put when none lowers it.
 - explorer (maps; `mmtorchrl.controllers.explorer`): the planner on the obstacles the motor's own
   sensor crops have shown it since its episode began, every unseen pixel counted free, replanned
-  when a crop shows a new obstacle: a local sensor with perfect memory.
+  when a crop shows a new obstacle near its path: a local sensor with perfect memory.
 - timed (timed_arrival task): wait outside the arrival circle and go in at T_c. full_control and
   translator hold at d_hold until the last control step before T_c; a rotor, which cannot stop,
   loiters in a band around the target and heads in once its estimated travel time reaches T_c.

@@ -4,7 +4,8 @@ A learned policy sees its W x W sensor crop and the target; the planner reads th
 explorer sits between them: it knows only the obstacle pixels its own crops have sampled since its
 episode began (the crop a policy would see at each of its poses), counts every pixel it has not
 seen as free, and plans on that with the planner's field (docs/EVALUATION.md); where the map turns
-out to be blocked, the next crops show it and it plans again. It is a classical controller with a
+out to be blocked, the next crops show it and it plans again (only when what they show comes near
+its path: elsewhere new obstacles change no shortest path it follows). It is a classical controller with a
 local sensor and perfect memory: what a policy that remembered everything it saw could do. It
 knows the map's extent (obstacles outside it) and, in a periodic map, that the map repeats.
 """
@@ -61,29 +62,31 @@ class ExplorerBaseline(torch.nn.Module):
     """baseline:explorer in an env with one map (`env.prepared_map` an ObstacleMap): per motor the
     obstacles its crops have shown it (reset where td["step_count"] is 0, or where its goal changes
     when the td has no step count) and `planner_on(known map)`, the planner-kind BaselinePolicy on
-    that map, rebuilt when a crop shows a new obstacle pixel. Acts motor by motor (a Python loop over
-    the batch). Built by `make_baseline(env, "explorer")`."""
+    that map, rebuilt when a crop shows a new obstacle pixel within REACH + 1 of the path its field
+    gives (`lazy`; with lazy=False at every new obstacle pixel: the same actions, more fields). Acts
+    motor by motor (a Python loop over the batch). Built by `make_baseline(env, "explorer")`."""
 
-    def __init__(self, env, planner_on):
+    def __init__(self, env, planner_on, lazy: bool = True):
         super().__init__()
         self._policy = planner_on
+        self.lazy = lazy  # keep a motor's field while what it newly sees stays clear of its path (the same actions)
         self.true_map = env.prepared_map
         self.sensor_size = int(env.sensor_size)
         self.motor = env.motor
         self.empty = known_map(torch.zeros_like(self.true_map.grid), self.true_map)
         first = self._policy(self.empty)
         self.meta = dict(first.meta, baseline=first.meta["baseline"].replace("planner", "explorer", 1))
-        self.known = self.maps = self.policies = self.goal = None
+        self.known = self.maps = self.policies = self.pending = self.goal = None
 
     def _reset(self, rows, n, device):
         if self.known is None or self.known.shape[0] != n:
             H, W = self.true_map.shape
             self.known = torch.zeros(n, H, W, dtype=torch.bool, device=device)
-            self.maps, self.policies = [self.empty] * n, [None] * n
+            self.maps, self.policies, self.pending = [self.empty] * n, [None] * n, [None] * n
             rows = range(n)
         for m in rows:
             self.known[m] = False
-            self.maps[m], self.policies[m] = self.empty, None
+            self.maps[m], self.policies[m], self.pending[m] = self.empty, None, None
 
     def forward(self, td):
         pose, goal = td.get("pose"), td.get("desired_goal")
@@ -104,12 +107,32 @@ class ExplorerBaseline(torch.nn.Module):
         actions = []
         for m in range(n):
             if bool(new[m].any()):
-                ii, jj = i[m][new[m]], j[m][new[m]]
-                box = (int(ii.min()), int(ii.max()) + 1), (int(jj.min()), int(jj.max()) + 1)
-                self.maps[m] = known_map(self.known[m].to(torch.uint8), self.true_map, self.maps[m], *box)
-                self.policies[m] = None
+                added = torch.stack([i[m][new[m]], j[m][new[m]]], -1)
+                self.pending[m] = added if self.pending[m] is None else torch.cat([self.pending[m], added])
+                if not self._path_clear(m, pose[m], goal[m]):
+                    ii, jj = self.pending[m].unbind(-1)  # every obstacle seen since the map was built
+                    box = (int(ii.min()), int(ii.max()) + 1), (int(jj.min()), int(jj.max()) + 1)
+                    self.maps[m] = known_map(self.known[m].to(torch.uint8), self.true_map, self.maps[m], *box)
+                    self.policies[m], self.pending[m] = None, None
             if self.policies[m] is None:
                 self.policies[m] = self._policy(self.maps[m])
             actions.append(self.policies[m](state[m:m + 1]).get("action"))
         td.set("action", torch.cat(actions))
         return td
+
+    def _path_clear(self, m: int, pose: torch.Tensor, goal: torch.Tensor) -> bool:
+        """Whether motor m's planner may keep its field: every obstacle pixel seen since its map was built
+        lies farther than REACH + 1 from the field's path from the motor to its goal. New obstacles only
+        make ways dearer, so an untouched shortest path stays the shortest and the field gives the actions
+        a field built anew would."""
+        policy = self.policies[m]
+        if not self.lazy or policy is None or self.true_map.periodic:
+            return False
+        xy = pose[:2]
+        if policy.params.pose_grid > 0:  # the position its planner reads
+            g = float(policy.params.pose_grid)
+            xy = torch.round(xy / g) * g
+        path = policy.planner.path(xy, goal)
+        if path is None:
+            return False
+        return bool(torch.cdist(path, self.pending[m].to(path.dtype)).min() > REACH + 1)

@@ -109,7 +109,7 @@ class GeodesicPlanner:
         ahead = flat.reshape(-1)
         for _ in range(self.params.lookahead):
             ahead = succ[ahead]
-        out = dict(D=D.reshape(-1), ahead=ahead, pts=pts.reshape(-1, 2), H=H, L=L, y_lo=y_lo,
+        out = dict(D=D.reshape(-1), ahead=ahead, succ=succ, pts=pts.reshape(-1, 2), H=H, L=L, y_lo=y_lo,
                    goal=g)
         if len(_FIELD_CACHE) >= _FIELD_CACHE_SIZE:  # drop the oldest: a training batch of 64+ envs keeps
             _FIELD_CACHE.pop(next(iter(_FIELD_CACHE)))  # its live goals' fields (a full clear would thrash)
@@ -128,21 +128,44 @@ class GeodesicPlanner:
             g = tuple(float(v) for v in uniq[k].tolist())
             p = xy[sel]
             f = self.field(g, *self._span(g, p[:, 1]))
-            ci = torch.floor(p[:, 0] + 0.5).long()
-            cj = torch.floor(p[:, 1] + 0.5).long() - f["y_lo"]
-            best_score = torch.full((sel.numel(),), float("inf"), device=xy.device)
-            best_idx = torch.zeros(sel.numel(), dtype=torch.long, device=xy.device)
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    i = (ci + di).clamp(0, f["H"] - 1)
-                    j = (cj + dj).clamp(0, f["L"] - 1)
-                    idx = i * f["L"] + j
-                    score = f["D"][idx] + (f["pts"][idx] - p).norm(dim=-1)
-                    better = score < best_score
-                    best_score = torch.where(better, score, best_score)
-                    best_idx = torch.where(better, idx, best_idx)
+            best_score, best_idx = self._entry(f, p)
             wp = f["pts"][f["ahead"][best_idx]]
             near = ~torch.isfinite(best_score) | (f["D"][best_idx] <= self.params.lookahead + 1.0)
             out[sel] = torch.where(near[:, None], goal[sel], wp)
             to_go[sel] = torch.where(torch.isfinite(best_score), best_score, (goal[sel] - p).norm(dim=-1))
         return out, to_go
+
+    @staticmethod
+    def _entry(f: dict, p: torch.Tensor):
+        """Where motors at p (M, 2) enter field f: of the 3 x 3 pixels around each, the one with the least
+        distance to go plus the step to it; returns (that sum (M,), the pixel's index in f (M,))."""
+        ci = torch.floor(p[:, 0] + 0.5).long()
+        cj = torch.floor(p[:, 1] + 0.5).long() - f["y_lo"]
+        best_score = torch.full((p.shape[0],), float("inf"), device=p.device)
+        best_idx = torch.zeros(p.shape[0], dtype=torch.long, device=p.device)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                i = (ci + di).clamp(0, f["H"] - 1)
+                j = (cj + dj).clamp(0, f["L"] - 1)
+                idx = i * f["L"] + j
+                score = f["D"][idx] + (f["pts"][idx] - p).norm(dim=-1)
+                better = score < best_score
+                best_score = torch.where(better, score, best_score)
+                best_idx = torch.where(better, idx, best_idx)
+        return best_score, best_idx
+
+    def path(self, xy: torch.Tensor, goal: torch.Tensor) -> torch.Tensor | None:
+        """The pixel centres (K, 2) of the shortest path a motor at xy (2,) follows to goal (2,) in its
+        cached field, from the pixel it enters at to the goal's; None where it has no finite way."""
+        g = tuple(float(v) for v in goal.tolist())
+        f = self.field(g, *self._span(g, xy[None, 1]))
+        score, idx = self._entry(f, xy[None])
+        if not bool(torch.isfinite(score).all()):
+            return None
+        chain = [int(idx)]
+        while len(chain) <= f["H"] * f["L"]:
+            nxt = int(f["succ"][chain[-1]])
+            if nxt == chain[-1]:
+                break
+            chain.append(nxt)
+        return f["pts"][torch.tensor(chain, device=f["pts"].device)]

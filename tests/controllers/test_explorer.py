@@ -157,3 +157,32 @@ def test_it_demonstrates_for_imitation_with_the_step_count_it_resets_on():
         assert torch.equal(out["demo_action"], reference(td.clone())["action"])
         td = env.step(out)["next"]
     assert all(bool(p.known.any()) for p in demo.baseline.policies)
+
+
+@pytest.mark.parametrize("family", ["maze", "obstacles"])
+def test_keeping_the_field_while_the_path_stays_clear_changes_no_action(family):
+    """The explorer plans again only when what it newly sees comes near its path: the same actions, step by
+    step, as planning again at every new obstacle, with fewer fields built."""
+    from dataclasses import replace
+
+    from mmtorchrl.controllers.baselines import BaselinePolicy, _OneMapView
+    from mmtorchrl.controllers.explorer import ExplorerBaseline
+    from mmtorchrl.controllers.params import BaselineParams
+
+    opts = {**MAZE, "family": family} if family == "maze" else dict(family=family, seed=3, height=40, width=60)
+    env = MotorEnv("full_control", world="random", world_options=opts, num_envs=3, max_steps=None, seed=4)
+    built = {True: 0, False: 0}
+
+    def planner_on(lazy):
+        def make(omap):
+            built[lazy] += 1
+            return BaselinePolicy(_OneMapView(env, omap), "planner", replace(BaselineParams()))
+        return make
+
+    lazy, eager = ExplorerBaseline(env, planner_on(True)), ExplorerBaseline(env, planner_on(False), lazy=False)
+    td = env.reset()
+    for _ in range(80):
+        a = lazy(td.clone()).get("action")
+        assert torch.equal(a, eager(td.clone()).get("action"))
+        td = env.step(td.set("action", a))["next"]
+    assert 0 < built[True] < built[False]
