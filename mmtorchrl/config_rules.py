@@ -14,6 +14,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from mmtorchrl.errors import ConfigError, shown
+from mmtorchrl.names import BASELINE_KINDS
 
 _ABSENT = object()
 INT_LIMIT = 2**63  # integers go to torch and numpy as int64: beyond it they overflow deep inside them
@@ -58,7 +59,7 @@ TRAIN_RULES = {
     "imitation.frames": "int>=0", "imitation.noise": ">=0", "imitation.label": "bool", "imitation.bc_weight": ">=0",
     "imitation.bc_capacity": "int>=0", "imitation.pretrain_updates": "int>=0",
     # the demonstrator is built only once training runs: its settings are checked here, with the rest
-    "imitation.demonstrator": ("auto", "steer", "cone", "planner", "timed", "dp"),
+    "imitation.demonstrator": BASELINE_KINDS,
     "imitation.demonstrator_params": "fields of mmtorchrl.controllers.params.BaselineParams",
     "imitation.dp": "fields of mmtorchrl.controllers.dp.DPSettings",
     "replay.capacity": "int>=1", "replay.alpha": ">=0", "replay.beta": "[0,1]", "replay.eps": ">0",

@@ -1,6 +1,6 @@
 # @package _global_
 # The full-control generalist with memory (agent.memory=gru): maps_full_control's maps and channel settings,
-# recurrent TD3 on replayed windows, no demonstrations (imitation trains feed-forward actors only)
+# recurrent TD3 on replayed windows, no demonstrations
 #   python train.py experiment=maps_full_control_gru
 defaults:
   - _channel              # cnn_small encoder, 200-step episodes, the slower curriculum (T_d 3000)

@@ -5,13 +5,20 @@ frames; with `imitation.label` it then labels the policy's own states with its c
 (DAgger-style); behaviour cloning (`imitation.bc_weight`) pulls the actor towards those labels
 beside the DDPG/TD3 actor loss (TD3+BC style), optionally from a buffer of its own
 (`imitation.bc_capacity`) and with pure-BC pretraining once the demonstrations are in
-(`imitation.pretrain_updates`). The training loop calls it at five points:
+(`imitation.pretrain_updates`). The training loop calls it at six points:
 
 - `batches(...)`: the demonstrator's batches, before the policy's own;
 - `policy(explore)`: the policy that then collects (labelled by the demonstrator with `label`);
 - `label(batch, is_demo)`: before storing, the "demo" flag and "demo_action" (BC's target);
+- `store(windows)`: a recurrent actor's replay windows, as they enter the replay (BC's own buffer keeps
+  the real ones with a labelled step);
 - `loss(batch)`: the behaviour-cloning term of the actor loss;
 - `after_demonstrations(...)`: the BC pretraining, after the last demonstration batch.
+
+A recurrent actor (agent.memory=gru) clones on windows: it runs each window as one sequence from a
+zero state (as the TD3 loss does) and BC averages over the labelled steps it learns on (`loss_mask`),
+so its memory learns from the demonstrator's whole history, not one step. A demonstrator with memory
+of its own (the explorer) is the one whose actions a recurrent actor can match.
 """
 from __future__ import annotations
 
@@ -20,6 +27,7 @@ import re
 import torch
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.modules import set_recurrent_mode
 
 from mmtorchrl.agents.checkpoint import load_replay_state, replay_state
 from mmtorchrl.agents.factories import make_collector, ou_noise
@@ -82,9 +90,10 @@ def make_demonstrator(cfg, env) -> DemoActor:
         raise ConfigError(re.sub(r"\bdp\.", "imitation.dp.", msg)) from None
 
 
-def make_imitation(cfg, env, actor, device="cpu") -> Imitation | None:
+def make_imitation(cfg, env, actor, device="cpu", recurrent: bool = False) -> Imitation | None:
     """The run's Imitation from cfg.imitation, or None when it is off (no demonstrations, no labels);
-    settings that need what is off are one-line errors. (Ranges: config_rules.TRAIN_RULES.)"""
+    settings that need what is off are one-line errors. (Ranges: config_rules.TRAIN_RULES.) `recurrent`:
+    the actor is agent.memory's (BC on replay windows; BC's own buffer holds windows)."""
     im = cfg.get("imitation") or {}
     frames, label = int(im.get("frames", 0) or 0), bool(im.get("label", False))
     bc_weight = float(im.get("bc_weight", 0.0) or 0.0)
@@ -103,10 +112,11 @@ def make_imitation(cfg, env, actor, device="cpu") -> Imitation | None:
     if frames == 0 and not label:
         return None
     buffer = None
-    if capacity > 0:  # BC's own uniform batch of labelled real transitions
-        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(capacity, device=device),
-                                        batch_size=int(cfg.agent.batch_size))
-    return Imitation(cfg, env, actor, frames, label, bc_weight, buffer, pretrain, device)
+    if capacity > 0:  # BC's own uniform batch of labelled real transitions (recurrent: windows of them)
+        per_item = int(cfg.replay.seq_len) if recurrent else 1  # as the replay counts: capacity and batch in steps
+        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(max(1, capacity // per_item), device=device),
+                                        batch_size=max(1, int(cfg.agent.batch_size) // per_item))
+    return Imitation(cfg, env, actor, frames, label, bc_weight, buffer, pretrain, device, recurrent)
 
 
 class Imitation:
@@ -115,8 +125,9 @@ class Imitation:
     keys = DEMO_KEYS  # what the replay buffer stores beside the transitions
 
     def __init__(self, cfg, env, actor, frames: int, label: bool, bc_weight: float, buffer, pretrain_updates: int,
-                 device="cpu"):
+                 device="cpu", recurrent: bool = False):
         self.cfg, self.env, self.actor, self.device = cfg, env, actor, device
+        self.recurrent = recurrent  # BC on windows [B, W] (SequenceRelabeller's), the actor run as a sequence
         self.frames = frames  # imitation.frames: the demonstrator's, counted in collector.total_frames
         self.label_own = label  # imitation.label: the demonstrator labels the policy's own states too
         self.bc_weight = bc_weight
@@ -168,15 +179,33 @@ class Imitation:
         batch.set("demo", torch.full((*batch.shape, 1), labelled, dtype=torch.bool, device=batch.device))
         if not labelled:
             batch.set("demo_action", torch.zeros_like(batch.get("action")))
-        elif self.buffer is not None:
+        elif self.buffer is not None and not self.recurrent:  # a recurrent actor's go in as windows (store)
             self.buffer.extend(batch.reshape(-1).select(*self.actor.in_keys, "demo_action"))
         return batch
+
+    def store(self, windows):
+        """A recurrent actor's replay windows [M, W] as they enter the replay: with BC's own buffer, the real
+        ones (no hindsight copies) with a labelled step to learn on go to it too."""
+        if self.buffer is None or not self.recurrent or not windows.shape[0]:
+            return
+        keep = self._labelled(windows).any(-1)
+        if bool(keep.any()):
+            keys = [k for k in self.actor.in_keys if k in windows.keys()]
+            self.buffer.extend(windows[keep].select(*keys, "is_init", *DEMO_KEYS, "loss_mask", "relabelled"))
+
+    @staticmethod
+    def _labelled(windows):
+        """[M, W] bool: the steps of windows that BC learns on (labelled, learned on, real)."""
+        demo = windows.get("demo")[..., 0]
+        return demo & windows.get("loss_mask") & ~windows.get("relabelled")[..., 0]
 
     def bc_error(self, batch):
         """Behaviour cloning on labelled real transitions (not hindsight copies, whose goal the
         demonstrator never aimed at): the mean squared distance of the actor's action from the
         demonstrator's clean action. The transitions are the replay batch's labelled ones, or with a
         buffer of its own a uniform batch of it. None when there is no labelled transition."""
+        if self.recurrent:
+            return self._window_bc_error(batch)
         if self.buffer is not None:
             if not len(self.buffer):
                 return None
@@ -190,6 +219,24 @@ class Imitation:
             labelled = batch.select(*self.actor.in_keys, "demo_action")[mask]
         a = self.actor.module(*[labelled.get(k) for k in self.actor.in_keys])
         return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
+
+    def _window_bc_error(self, batch):
+        """bc_error for a recurrent actor: windows (the replay batch's, or BC's own buffer's) run as sequences
+        from a zero state; the squared distance averaged over their labelled learning steps."""
+        if self.buffer is not None:
+            if not len(self.buffer):
+                return None
+            batch = self.buffer.sample()
+        elif "demo" not in batch.keys():
+            return None
+        mask = self._labelled(batch)
+        if not bool(mask.any()):
+            return None
+        keys = [k for k in self.actor.in_keys if k in batch.keys()]
+        with set_recurrent_mode(True):
+            out = self.actor(batch.select(*keys).clone(False))
+        a = out.get("action")
+        return (a - batch.get("demo_action").to(a.dtype)).pow(2).sum(-1)[mask].mean()
 
     def loss(self, batch):
         """(imitation.bc_weight x the BC error, the BC error) for the actor loss of this batch, or None
@@ -209,6 +256,8 @@ class Imitation:
         bc = torch.tensor(float("nan"))
         for _ in range(self.pretrain_updates):
             bc = self.bc_error(None)
+            if bc is None:  # a recurrent buffer holds no window with a labelled learning step yet
+                break
             opt_actor.zero_grad(set_to_none=True)
             bc.backward()
             opt_actor.step()

@@ -123,10 +123,7 @@ class Trainer:
         self.opt_actor, self.opt_critic = make_optimizer(cfg, self.loss)
         memory = self.net.recurrent
         self.replay = make_replay_buffer(cfg, self.device, memory=memory)
-        self.imitation = make_imitation(cfg, self.env, self.actor, self.device)  # conf/imitation/, None when off
-        if memory and self.imitation is not None:
-            raise ConfigError(f"imitation: demonstrations train feed-forward actors only; agent.memory="
-                              f"{cfg.agent.memory} allows imitation=none")
+        self.imitation = make_imitation(cfg, self.env, self.actor, self.device, memory)  # conf/imitation/; None: off
         self.keys = replay_keys(self.net, self.imitation.keys if self.imitation else ())
         self.her = make_relabeller(cfg, self.env, memory=memory)
         self.curriculum = make_curriculum(cfg, self.env)
@@ -175,6 +172,8 @@ class Trainer:
                 flat = self.her(batch.select(*self.keys))
                 if flat.shape[0]:
                     self.replay.extend(flat.exclude("her_source"))
+                    if self.imitation is not None:
+                        self.imitation.store(flat)
                 times["time/store"] = time.perf_counter() - t0
                 if not is_demo:
                     self.ou.step(batch.numel())

@@ -213,12 +213,12 @@ def test_masked_steps_do_not_move_the_loss():
     assert abs(value_loss(inside) - ref) > 1e-3
 
 
-@pytest.mark.slow  # builds four trainers
+@pytest.mark.slow  # builds three trainers
 def test_memory_config_errors_are_one_line(tmp_path):
     base = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30",
             "world.width=40", "agent.memory=gru", "agent.mlp_hidden=[32,32]"]
     for extra, field in ((["agent.loss=ddpg"], "agent.loss"), (["agent.batch_size=20"], "agent.batch_size"),
-                         (["imitation=planner"], "imitation"), (["agent.memory=lstm"], "agent.memory")):
+                         (["agent.memory=lstm"], "agent.memory")):
         with pytest.raises(ConfigError, match=field) as e:
             Trainer(cfg(*base, *extra), run_dir=tmp_path / field)
         assert "\n" not in str(e.value)
@@ -287,3 +287,53 @@ def test_tiny_recurrent_run_trains_checkpoints_resumes_and_loads_as_a_policy(tmp
     untouched = torch.ones(n, dtype=torch.bool)
     untouched[idx] = False
     assert untouched.any() and torch.equal(after[untouched], before[untouched])
+
+
+@pytest.mark.slow
+def test_a_recurrent_actor_clones_the_demonstrator_on_its_windows(tmp_path):
+    """Imitation with agent.memory=gru: the demonstrator's and (imitation.label) the policy's own real windows
+    go to BC's own buffer with their labels; BC runs each window as one sequence from a zero state (the actions
+    the policy takes step by step in a rollout) over its labelled learning steps, and the pretraining on them
+    pulls the GRU actor towards the demonstrator."""
+    ov = ["experiment=maps_full_control", "world.family=maze", "world.maps=2", "world.height=30", "world.width=40",
+          "agent.memory=gru", "agent.memory_units=16", "agent.mlp_hidden=[32,32]", "replay.seq_len=4",
+          "replay.burn_in=4", "env.max_steps=12", "agent.batch_size=16", "train.logger.backend=none",
+          "imitation.frames=192", "imitation.bc_capacity=4000", "train.eval.every_frames=100000",
+          "collector.updates_per_batch=1"]
+    plain = Trainer(cfg(*ov, "imitation.pretrain_updates=0", "collector.total_frames=192"), run_dir=tmp_path / "a")
+    plain.run()
+    windows = plain.imitation.buffer[:]
+    assert windows.shape[0] > 0 and windows.ndim == 2 and windows.shape[1] == 8  # burn-in 4 + learning steps 4
+    assert not bool(windows["relabelled"].any())  # real windows only: hindsight copies aim where no one demonstrated
+    assert bool((windows["demo"][..., 0] & windows["loss_mask"]).any(-1).all())
+    err = plain.imitation.bc_error(None)
+    plain.imitation.buffer.sample = lambda: windows  # the whole buffer: BC's error, recomputed step by step below
+    full = plain.imitation.bc_error(None)
+    with torch.no_grad():
+        x, steps = None, []
+        for t in range(windows.shape[1]):
+            cur = windows[:, t].select("target", "sensor", "is_init").clone()
+            if x is not None:
+                cur.set("actor_rs", x.get("actor_rs"))
+            out = plain.actor(cur)
+            steps.append(out["action"])
+            x = step_mdp(out)
+    mask = windows["demo"][..., 0] & windows["loss_mask"]
+    want = (torch.stack(steps, 1) - windows["demo_action"]).pow(2).sum(-1)[mask].mean()
+    torch.testing.assert_close(full.detach(), want, atol=1e-5, rtol=1e-4)
+    assert err.requires_grad and float(err.detach()) > 0
+    pre = Trainer(cfg(*ov, "imitation.pretrain_updates=300", "collector.total_frames=192"), run_dir=tmp_path / "b")
+    pre.run()
+    rec = [h for h in pre.history if "bc_pretrain_loss" in h]
+    assert len(rec) == 1
+    pre.imitation.buffer.sample = lambda: windows  # the same windows: the pretrained actor's error on them
+    assert float(pre.imitation.bc_error(None)) < 0.5 * float(full), (float(full), rec)
+    # with imitation.label the policy's own windows carry labels too; BC's term enters the actor loss
+    own = Trainer(cfg(*ov, "imitation.frames=64", "imitation.label=true", "imitation.pretrain_updates=0",
+                      "collector.total_frames=256"), run_dir=tmp_path / "c")
+    own.run()
+    assert any("bc_loss" in h for h in own.history)
+    data = own.replay[: len(own.replay)]
+    learn = data["loss_mask"] & ~data["relabelled"][..., 0]
+    assert bool(data["demo"][..., 0][learn].all())  # every real learning step labelled, the policy's as well
+    assert len(own.imitation.buffer) > len(plain.imitation.buffer)  # 256 labelled frames against 192
