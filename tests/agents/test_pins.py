@@ -1,4 +1,5 @@
-"""Behaviour pins: seeded results that a refactor must reproduce digit for digit.
+"""Behaviour pins: seeded results that a refactor must reproduce (to float32 rounding: other CPUs' vector units
+sum in another order, `REL`; on the CPU that recorded them, digit for digit).
 
 - `pins/evaluate_tiny.json`: the results.json of each of the paper's protocols (`evaluate.py evaluate=tiny`)
   over every shipped policy and the classical baselines.
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import subprocess
 import sys
@@ -46,12 +48,46 @@ def _pinned_threads_env() -> dict:
     return {**{k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}, "RL_WARNINGS": "0"}
 
 
+REL, ABS = 1e-3, 1e-6  # float32 sums round differently on CPUs with other vector units (AVX2, AVX-512): up to ~2e-4
+
+
+def _mismatch(got, want, path="") -> str | None:
+    """Where `got` departs from `want`, or None: the same keys, lengths, strings and integers; floats equal to
+    REL / ABS; a weight fingerprint [sha, sum] by its sum (its bytes' hash holds only on the recording CPU)."""
+    if isinstance(want, dict):
+        if not isinstance(got, dict) or set(got) != set(want):
+            return f"{path}: keys {sorted(got) if isinstance(got, dict) else got} != {sorted(want)}"
+        return next((m for k in sorted(want) if (m := _mismatch(got[k], want[k], f"{path}/{k}"))), None)
+    if isinstance(want, list):
+        if not isinstance(got, list) or len(got) != len(want):
+            return f"{path}: {got} != {want}"
+        fingerprint = len(want) == 2 and isinstance(want[0], str) and isinstance(want[1], float)
+        pairs = list(zip(got, want))[1:] if fingerprint else zip(got, want)
+        return next((m for i, (g, w) in enumerate(pairs) if (m := _mismatch(g, w, f"{path}[{i}]"))), None)
+    if isinstance(want, float) and isinstance(got, (int, float)) and not isinstance(got, bool):
+        return None if math.isclose(got, want, rel_tol=REL, abs_tol=ABS) else f"{path}: {got} != {want}"
+    return None if got == want else f"{path}: {got!r} != {want!r}"
+
+
 def _compare_or_write(name: str, got):
     f = PINS / name
     if WRITE:
         f.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
     want = json.loads(f.read_text())
-    assert got == want, f"{name}: results differ from the pinned ones"
+    where = None if got == want else _mismatch(json.loads(json.dumps(got)), want)
+    assert where is None, f"{name}: results differ from the pinned ones at {where}"
+
+
+def test_the_pin_comparison_allows_float_rounding_only():
+    want = {"a": [0.5, 2], "w": {"x": ["0123456789abcdef", 1.5]}, "s": "ok"}
+    close = {"a": [0.5 * (1 + 1e-5), 2], "w": {"x": ["fedcba9876543210", 1.5 + 1e-7]}, "s": "ok"}
+    assert _mismatch(close, want) is None
+    for bad in ({"a": [0.51, 2], "w": {"x": ["0123456789abcdef", 1.5]}, "s": "ok"},
+                {"a": [0.5, 3], "w": {"x": ["0123456789abcdef", 1.5]}, "s": "ok"},
+                {"a": [0.5, 2], "w": {"x": ["0123456789abcdef", 1.6]}, "s": "ok"},
+                {"a": [0.5, 2], "w": {"x": ["0123456789abcdef", 1.5]}, "s": "no"},
+                {"a": [0.5, 2], "w": {}, "s": "ok"}):
+        assert _mismatch(bad, want) is not None, bad
 
 
 def _fingerprint(state: dict) -> dict:
