@@ -203,40 +203,31 @@ class Imitation:
         """Behaviour cloning on labelled real transitions (not hindsight copies, whose goal the
         demonstrator never aimed at): the mean squared distance of the actor's action from the
         demonstrator's clean action. The transitions are the replay batch's labelled ones, or with a
-        buffer of its own a uniform batch of it. None when there is no labelled transition."""
-        if self.recurrent:
-            return self._window_bc_error(batch)
-        if self.buffer is not None:
-            if not len(self.buffer):
-                return None
-            labelled = self.buffer.sample()
-        else:
-            if "demo" not in batch.keys():
-                return None
-            mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
-            if not bool(mask.any()):
-                return None
-            labelled = batch.select(*self.actor.in_keys, "demo_action")[mask]
-        a = self.actor.module(*[labelled.get(k) for k in self.actor.in_keys])
-        return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
-
-    def _window_bc_error(self, batch):
-        """bc_error for a recurrent actor: windows (the replay batch's, or BC's own buffer's) run as sequences
-        from a zero state; the squared distance averaged over their labelled learning steps."""
+        buffer of its own a uniform batch of it; a recurrent actor's are windows, run as sequences from a
+        zero state, the error averaged over their labelled learning steps. None when there is no labelled
+        transition."""
         if self.buffer is not None:
             if not len(self.buffer):
                 return None
             batch = self.buffer.sample()
         elif "demo" not in batch.keys():
             return None
-        mask = self._labelled(batch)
-        if not bool(mask.any()):
-            return None
-        keys = [k for k in self.actor.in_keys if k in batch.keys()]
-        with set_recurrent_mode(True):
-            out = self.actor(batch.select(*keys).clone(False))
-        a = out.get("action")
-        return (a - batch.get("demo_action").to(a.dtype)).pow(2).sum(-1)[mask].mean()
+        if self.recurrent:
+            mask = self._labelled(batch)
+            if not bool(mask.any()):
+                return None
+            keys = [k for k in self.actor.in_keys if k in batch.keys()]
+            with set_recurrent_mode(True):
+                a = self.actor(batch.select(*keys).clone(False)).get("action")
+            return (a - batch.get("demo_action").to(a.dtype)).pow(2).sum(-1)[mask].mean()
+        labelled = batch  # BC's own buffer holds labelled real transitions only
+        if self.buffer is None:
+            mask = batch.get("demo").reshape(-1) & ~batch.get("relabelled").reshape(-1)
+            if not bool(mask.any()):
+                return None
+            labelled = batch.select(*self.actor.in_keys, "demo_action")[mask]
+        a = self.actor.module(*[labelled.get(k) for k in self.actor.in_keys])
+        return (a - labelled.get("demo_action").to(a.dtype)).pow(2).sum(-1).mean()
 
     def loss(self, batch):
         """(imitation.bc_weight x the BC error, the BC error) for the actor loss of this batch, or None
@@ -256,7 +247,7 @@ class Imitation:
         bc = torch.tensor(float("nan"))
         for _ in range(self.pretrain_updates):
             bc = self.bc_error(None)
-            if bc is None:  # a recurrent buffer holds no window with a labelled learning step yet
+            if bc is None:  # BC's buffer is still empty (a recurrent actor's windows enter it as episodes end)
                 break
             opt_actor.zero_grad(set_to_none=True)
             bc.backward()
