@@ -83,11 +83,17 @@ class BaselinePolicy(torch.nn.Module):
         name = ("planner+" if self.planner else "") + rule + ("+timed" if self.timed else "")
         self.meta = dict(env.meta, kind="baseline", baseline=name, motor=self.motor, R=self.R)
 
+    def read_xy(self, xy: torch.Tensor) -> torch.Tensor:
+        """The position (..., 2) the controller reads at xy: rounded to params.pose_grid where it is > 0."""
+        if self.params.pose_grid > 0:
+            g = float(self.params.pose_grid)
+            return torch.round(xy / g) * g
+        return xy
+
     def forward(self, td):
         pose, goal = td.get("pose"), td.get("desired_goal")
         if self.params.pose_grid > 0:  # only the position it reads: the motor moves from its exact pose
-            g = float(self.params.pose_grid)
-            pose = torch.cat([torch.round(pose[:, :2] / g) * g, pose[:, 2:]], dim=-1)
+            pose = torch.cat([self.read_xy(pose[:, :2]), pose[:, 2:]], dim=-1)
         if self.planner is not None:
             aim, to_go = self.planner.waypoints(pose[:, :2], goal)
         else:

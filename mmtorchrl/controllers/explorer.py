@@ -128,11 +128,7 @@ class ExplorerBaseline(torch.nn.Module):
         policy = self.policies[m]
         if not self.lazy or policy is None or self.true_map.periodic:
             return False
-        xy = pose[:2]
-        if policy.params.pose_grid > 0:  # the position its planner reads
-            g = float(policy.params.pose_grid)
-            xy = torch.round(xy / g) * g
-        path = policy.planner.path(xy, goal)
+        path = policy.planner.path(policy.read_xy(pose[:2]), goal)  # from the position its planner reads
         if path is None:
             return False
         return bool(torch.cdist(path, self.pending[m].to(path.dtype)).min() > REACH + 1)
