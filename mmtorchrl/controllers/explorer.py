@@ -124,11 +124,18 @@ class ExplorerBaseline(torch.nn.Module):
         """Whether motor m's planner may keep its field: every obstacle pixel seen since its map was built
         lies farther than REACH + 1 from the field's path from the motor to its goal. New obstacles only
         make ways dearer, so an untouched shortest path stays the shortest and the field gives the actions
-        a field built anew would."""
+        a field built anew would (in a periodic map: farther from every copy of them)."""
         policy = self.policies[m]
-        if not self.lazy or policy is None or self.true_map.periodic:
+        if not self.lazy or policy is None:
             return False
         path = policy.planner.path(policy.read_xy(pose[:2]), goal)  # from the position its planner reads
         if path is None:
             return False
-        return bool(torch.cdist(path, self.pending[m].to(path.dtype)).min() > REACH + 1)
+        seen = self.pending[m].to(path.dtype)
+        if not self.true_map.periodic:
+            return bool(torch.cdist(path, seen).min() > REACH + 1)
+        # a periodic field's path runs over unrolled copies of the map: the nearest copy of each pixel counts
+        W = self.true_map.shape[1]
+        path = torch.stack([path[:, 0], torch.remainder(path[:, 1], W)], -1)
+        shift = torch.tensor([0.0, float(W)], dtype=path.dtype, device=path.device)
+        return all(bool(torch.cdist(path, seen + k * shift).min() > REACH + 1) for k in (-1, 0, 1))

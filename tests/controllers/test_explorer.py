@@ -159,18 +159,22 @@ def test_it_demonstrates_for_imitation_with_the_step_count_it_resets_on():
     assert all(bool(p.known.any()) for p in demo.baseline.policies)
 
 
-@pytest.mark.parametrize("family", ["maze", "obstacles"])
+@pytest.mark.parametrize("family", ["maze", "obstacles", "periodic cross channel"])
 def test_keeping_the_field_while_the_path_stays_clear_changes_no_action(family):
     """The explorer plans again only when what it newly sees comes near its path: the same actions, step by
-    step, as planning again at every new obstacle, with fewer fields built."""
+    step, as planning again at every new obstacle, with fewer fields built (in a periodic channel too, whose
+    field runs over unrolled copies of the map)."""
     from dataclasses import replace
 
     from mmtorchrl.controllers.baselines import BaselinePolicy, _OneMapView
     from mmtorchrl.controllers.explorer import ExplorerBaseline
     from mmtorchrl.controllers.params import BaselineParams
 
-    opts = {**MAZE, "family": family} if family == "maze" else dict(family=family, seed=3, height=40, width=60)
-    env = MotorEnv("full_control", world="random", world_options=opts, num_envs=3, max_steps=None, seed=4)
+    if family == "periodic cross channel":
+        env = MotorEnv("full_control", world="cross_channel", periodic=True, num_envs=3, max_steps=None, seed=4)
+    else:
+        opts = {**MAZE, "family": family} if family == "maze" else dict(family=family, seed=3, height=40, width=60)
+        env = MotorEnv("full_control", world="random", world_options=opts, num_envs=3, max_steps=None, seed=4)
     built = {True: 0, False: 0}
 
     def planner_on(lazy):
@@ -181,6 +185,9 @@ def test_keeping_the_field_while_the_path_stays_clear_changes_no_action(family):
 
     lazy, eager = ExplorerBaseline(env, planner_on(True)), ExplorerBaseline(env, planner_on(False), lazy=False)
     td = env.reset()
+    if env.periodic:  # three periods along y: the path's columns lie on a copy, the seen pixels on the map
+        y0 = 5.0 + 3 * env.prepared_map.shape[1]
+        td = start_state(env, torch.tensor([14.0, y0, 0.0]), torch.tensor([14.0, y0 + 100.0]))
     for _ in range(80):
         a = lazy(td.clone()).get("action")
         assert torch.equal(a, eager(td.clone()).get("action"))
