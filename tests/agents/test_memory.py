@@ -327,7 +327,7 @@ def test_a_recurrent_actor_clones_the_demonstrator_on_its_windows(tmp_path):
     rec = [h for h in pre.history if "bc_pretrain_loss" in h]
     assert len(rec) == 1
     pre.imitation.buffer.sample = lambda: windows  # the same windows: the pretrained actor's error on them
-    assert float(pre.imitation.bc_error(None)) < 0.5 * float(full), (float(full), rec)
+    assert float(pre.imitation.bc_error(None).detach()) < 0.5 * float(full.detach()), (float(full.detach()), rec)
     # with imitation.label the policy's own windows carry labels too; BC's term enters the actor loss
     own = Trainer(cfg(*ov, "imitation.frames=64", "imitation.label=true", "imitation.pretrain_updates=0",
                       "collector.total_frames=256"), run_dir=tmp_path / "c")
