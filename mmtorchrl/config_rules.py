@@ -100,6 +100,7 @@ EVALUATE_RULES = {
     # the lists of evaluate.generalisation (families, fixed, channel_policies): mmtorchrl.eval.splits.check_settings
     "evaluate.generalisation.split": ("train", "validation", "test"), "evaluate.generalisation.maps": "int>=1",
     "evaluate.generalisation.runs": "int>=1", "evaluate.generalisation.fixed_runs": "int>=1",
+    "evaluate.generalisation.show": "int>=0",
     "evaluate.generalisation.time_limit": ">0", "evaluate.generalisation.channel_start": "xy",
 }
 

@@ -287,15 +287,24 @@ def sigma_vs_lambda(curves, path, writer=None):
     return save(fig, path, writer, "fig4c_sigma_vs_lambda")
 
 
-def channel_trajectories(panels, worlds, path, writer=None):
-    """Fig. 5a-d: one row per policy, one column per channel, a few trajectories each."""
+def map_trajectories(panels, names, path, writer=None, tag="map_trajectories"):
+    """One row per policy, one column per map, a few trajectories each on the map's obstacles.
+    panels: [(label, {name: (obstacle grid (H, W), [(T_i, >=2) x, y], goal (2,))})]; a row without a
+    name leaves its cell empty. Cells keep the maps' aspect (y along the map drawn horizontally)."""
     plt = _plt()
-    fig, axes = plt.subplots(len(panels), len(worlds), figsize=(5.2 * len(worlds), 1.9 * len(panels)),
-                             squeeze=False)
-    for r, (label, per_world) in enumerate(panels):
-        for c, world in enumerate(worlds):
+    aspect = max(_np(per[n][0]).shape[0] / _np(per[n][0]).shape[1] for _, per in panels for n in names if n in per)
+    cell = min(5.2, 10.4 / max(1, len(names)))
+    fig, axes = plt.subplots(len(panels), len(names), squeeze=False,
+                             figsize=(cell * len(names), (0.35 + cell * aspect) * len(panels)))
+    for r, (label, per_map) in enumerate(panels):
+        for c, name in enumerate(names):
             ax = axes[r, c]
-            omap, trajs, goal = per_world[world]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if name not in per_map:
+                ax.axis("off")
+                continue
+            omap, trajs, goal = per_map[name]
             draw_world(ax, omap)
             for k, p in enumerate(trajs):
                 p = _np(p)
@@ -303,11 +312,14 @@ def channel_trajectories(panels, worlds, path, writer=None):
             g = _np(goal).reshape(-1)
             ax.plot(g[1], g[0], "*", color="crimson", ms=9)
             ax.set_aspect("equal")
-            ax.set_title(f"{label}, {world.replace('_', ' ')}", fontsize=8)
-            ax.set_xticks([])
-            ax.set_yticks([])
+            ax.set_title(f"{label}, {str(name).replace('_', ' ')}", fontsize=7)
     fig.tight_layout()
-    return save(fig, path, writer, "fig5ad_channel_trajectories")
+    return save(fig, path, writer, tag)
+
+
+def channel_trajectories(panels, worlds, path, writer=None):
+    """Fig. 5a-d: one row per policy, one column per channel, a few trajectories each."""
+    return map_trajectories(panels, worlds, path, writer, "fig5ad_channel_trajectories")
 
 
 def channel_transport(curves_by_world, path, writer=None):

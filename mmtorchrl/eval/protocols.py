@@ -588,13 +588,16 @@ def generalisation(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     each fixed map), each controller's arrival within `time_limit` from the map's start to its goal
     (fraction with a Wilson CI, mean and median time) and its time relative to the full-map planner
     of its motor on the same pairs and noise. Runs per map: `runs` (generated), `fixed_runs` (fixed);
-    run k starts at the heading theta_k = 2 pi k / n - pi."""
+    run k starts at the heading theta_k = 2 pi k / n - pi. With `show` > 0 each family's figure
+    generalisation_<family>.png draws every controller's first `show` runs on each of its maps."""
     maps = generalisation_maps(cfg, st)
     entries, ref = generalisation_entries(entries, cfg, st)
     for e in entries:
         _note_if_blind(e, ["maps with obstacles"])
     steps = steps_for(cfg.time_limit)
+    show = int(cfg.show)
     times = {}  # (family, label) -> [(n,) first arrivals per map]
+    drawn = {}  # family -> {label: {map name: (grid, trajectories, goal)}}
     rows = []
     for m in maps:
         n = int(cfg.fixed_runs if m.options is None else cfg.runs)
@@ -602,10 +605,14 @@ def generalisation(entries, cfg, st: Settings, out: str, writer=None) -> dict:
         start = torch.cat([torch.tensor(m.start).expand(n, 2), theta[:, None]], -1)
         for e in entries:
             env = make_env_for(e, st, n, world=m.world, world_options=m.options, seed_offset=m.seed_offset)
-            r = rollout(env, e.make(env), start_state(env, start, torch.tensor(m.goal)), steps, record_every=None,
-                        stop_on_arrival=True, desc=f"generalisation {e.label} {m.family} {m.name}",
-                        progress=st.progress)
+            r = rollout(env, e.make(env), start_state(env, start, torch.tensor(m.goal)), steps,
+                        record_every=1 if show else None, stop_on_arrival=True,
+                        desc=f"generalisation {e.label} {m.family} {m.name}", progress=st.progress)
             times.setdefault((m.family, e.label), []).append(r["first_arrival"])
+            if show:
+                drawn.setdefault(m.family, {}).setdefault(e.label, {})[m.name] = (
+                    env.obstacle_map.cpu(), _truncate_at_arrival(r["poses"][:, :show], r["first_arrival"][:show],
+                                                                 r["times"]), torch.tensor(m.goal))
         for e in entries:
             planner = times[(m.family, ref[(e.meta["motor"], e.meta["R"])].label)][-1]
             rows += [[e.label, m.family, m.name, k, *map(_f, (*m.start, *m.goal)), _f(t), _f(p)]
@@ -625,6 +632,10 @@ def generalisation(entries, cfg, st: Settings, out: str, writer=None) -> dict:
     write_csv(os.path.join(out, "generalisation.csv"), ["policy", "family", "map", "run", "start_x", "start_y",
                                                         "goal_x", "goal_y", "arrival_tau", "planner_tau"], rows)
     figures.arrival_by_family(bars, os.path.join(out, "generalisation_arrival.png"), writer, limit)
+    for family, panels in drawn.items():
+        names = list(dict.fromkeys(m.name for m in maps if m.family == family))
+        figures.map_trajectories(list(panels.items()), names, os.path.join(out, f"generalisation_{family}.png"),
+                                 writer, tag=f"generalisation_{family}")
     return res
 
 

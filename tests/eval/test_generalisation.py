@@ -70,6 +70,7 @@ def test_chip_maps_are_their_drawings_and_have_a_free_path(name):
     ("evaluate.generalisation.maps=5000", "evaluate.generalisation.maps: must be in [1, 1000]"),
     ("evaluate.generalisation.split=holdout", "evaluate.generalisation.split: unknown 'holdout'"),
     ("evaluate.generalisation.time_limit=-1", "evaluate.generalisation.time_limit: must be a number > 0"),
+    ("evaluate.generalisation.show=-1", "evaluate.generalisation.show: must be an integer >= 0"),
     ("evaluate.generalisation.families=[mazes]", "evaluate.generalisation.families: unknown 'mazes'"),
     ("evaluate.generalisation.families=maze", "evaluate.generalisation.families: must be a list"),
     ("evaluate.generalisation.fixed=[nowhere.png]", "evaluate.generalisation.fixed: unknown 'nowhere.png'"),
@@ -125,6 +126,8 @@ def test_protocol_reports_arrival_and_time_vs_planner(tmp_path):
         if r["policy"] == planner:
             assert (r["arrival_tau"] == r["planner_tau"]) or math.isnan(float(r["arrival_tau"]))
     assert (tmp_path / "generalisation" / "generalisation_arrival.png").stat().st_size > 0
+    for family in ("maze", "chip"):  # tiny: show=1, each controller's first run on each map
+        assert (tmp_path / "generalisation" / f"generalisation_{family}.png").stat().st_size > 0
     assert OmegaConf.to_container(cfg.evaluate.generalisation)["split"] == doc["protocol"]["split"]
 
 
@@ -146,3 +149,29 @@ def test_the_results_table_shows_the_time_relative_to_the_planner():
     assert s["vs_planner"]["n"] == 2 and s["vs_planner"]["ratio_of_means"] == pytest.approx(5.0 / 3.0)
     (row,) = rows({"figures": {"generalisation_maze": {"policy": s}}})
     assert "vs planner@full_control: 1.75 [" in row[4] and "ratio of means 1.67x (2 pairs)" in row[4]
+
+
+def test_map_trajectories_draws_a_row_per_controller_and_leaves_missing_cells_empty(tmp_path, monkeypatch):
+    """The generalisation figure: controllers in rows, maps in columns, each trajectory on its map
+    (y along the map drawn horizontally)."""
+    from mmtorchrl.eval import figures
+
+    saved, real = {}, figures.save
+
+    def save(fig, path, writer=None, tag=None):  # what each cell shows: drawn or not, its lines' (x, y) points
+        saved.update(tag=tag, axes=[(ax.axison, [ln.get_xydata().copy() for ln in ax.lines]) for ax in fig.axes])
+        return real(fig, path, writer, tag)
+
+    monkeypatch.setattr(figures, "save", save)
+    grid = np.zeros((20, 30), dtype=np.uint8)
+    grid[5:10, 12:15] = 1
+    run = np.stack([np.full(40, 15.0), np.linspace(2, 28, 40), np.zeros(40)], -1)
+    panels = [("planner", {"a": (grid, [run], (15.0, 28.0)), "b": (grid.T.copy(), [run[:, [1, 0, 2]]], (28.0, 15.0))}),
+              ("policy", {"a": (grid, [run[:10]], (15.0, 28.0))})]
+    figures.map_trajectories(panels, ["a", "b"], str(tmp_path / "t.png"), tag="generalisation_x")
+    assert (tmp_path / "t.png").stat().st_size > 0 and saved["tag"] == "generalisation_x"
+    axes = saved["axes"]
+    assert len(axes) == 4 and [on for on, _ in axes] == [True, True, True, False]  # policy has no run on map b
+    line, goal = axes[0][1]
+    assert np.allclose(line, run[:, [1, 0]]) and np.allclose(goal, [[28.0, 15.0]])  # (y, x) drawn
+    assert len(axes[2][1][0]) == 10  # the policy's run as given (cut at its arrival by the protocol)

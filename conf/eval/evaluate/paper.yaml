@@ -53,6 +53,7 @@ generalisation:         # maps no training saw (mmtorchrl/eval/splits.py, docs/E
   runs: 5               # runs per generated map (same start, goal and noise seed for every controller)
   fixed: [square_channel, cross_channel, serpentine, zigzag, chip]  # and fixed maps: channels, mmtorchrl/eval/maps/*.png or .png/.npy paths
   fixed_runs: 20        # runs per fixed map
+  show: 2               # runs drawn per controller and map in generalisation_<family>.png (0: no trajectory figures)
   channel_start: [14.0, 5.0]  # the channels' course: from here to (14, 105), Fig. 5f's
   time_limit: 150.0     # runs not arrived by then count as not arrived (tau)
   # shipped channel-specific policies run beside `policies` (those listed there are not repeated); [] for none.

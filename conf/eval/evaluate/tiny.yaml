@@ -43,5 +43,6 @@ generalisation:
   runs: 2
   fixed: [square_channel, chip]
   fixed_runs: 2
+  show: 1
   time_limit: 8.0
   channel_policies: [square_rotor_R1]
