@@ -287,23 +287,28 @@ def sigma_vs_lambda(curves, path, writer=None):
     return save(fig, path, writer, "fig4c_sigma_vs_lambda")
 
 
-def map_trajectories(panels, names, path, writer=None, tag="map_trajectories"):
-    """One row per policy, one column per map, a few trajectories each on the map's obstacles.
-    panels: [(label, {name: (obstacle grid (H, W), [(T_i, >=2) x, y], goal (2,))})]; a row without a
-    name leaves its cell empty. Cells keep the maps' aspect (y along the map drawn horizontally)."""
+def map_trajectories(panels, names, path, writer=None, tag="map_trajectories", columns: int = 5):
+    """A block of rows per policy, a cell per map (at most `columns` maps a row), a few trajectories
+    each on the map's obstacles. panels: [(label, {name: (obstacle grid (H, W), [(T_i, >=2) x, y],
+    goal (2,))})]; a policy without a name leaves its cell empty. Cells keep the maps' aspect (y along
+    the map drawn horizontally)."""
     plt = _plt()
     aspect = max(_np(per[n][0]).shape[0] / _np(per[n][0]).shape[1] for _, per in panels for n in names if n in per)
-    cell = min(5.2, 10.4 / max(1, len(names)))
-    fig, axes = plt.subplots(len(panels), len(names), squeeze=False,
-                             figsize=(cell * len(names), (0.35 + cell * aspect) * len(panels)))
+    cols = min(len(names), columns)
+    per_policy = -(-len(names) // cols)  # rows of cells per policy
+    cell = min(5.2, 13.0 / cols)
+    fig, axes = plt.subplots(len(panels) * per_policy, cols, squeeze=False,
+                             figsize=(cell * cols, (0.35 + cell * aspect) * len(panels) * per_policy))
+    for ax in axes.flat:
+        ax.axis("off")
     for r, (label, per_map) in enumerate(panels):
         for c, name in enumerate(names):
-            ax = axes[r, c]
+            if name not in per_map:
+                continue
+            ax = axes[r * per_policy + c // cols, c % cols]
+            ax.axis("on")
             ax.set_xticks([])
             ax.set_yticks([])
-            if name not in per_map:
-                ax.axis("off")
-                continue
             omap, trajs, goal = per_map[name]
             draw_world(ax, omap)
             for k, p in enumerate(trajs):

@@ -175,3 +175,20 @@ def test_map_trajectories_draws_a_row_per_controller_and_leaves_missing_cells_em
     line, goal = axes[0][1]
     assert np.allclose(line, run[:, [1, 0]]) and np.allclose(goal, [[28.0, 15.0]])  # (y, x) drawn
     assert len(axes[2][1][0]) == 10  # the policy's run as given (cut at its arrival by the protocol)
+
+
+def test_map_trajectories_wraps_many_maps_into_rows_of_at_most_five(tmp_path, monkeypatch):
+    from mmtorchrl.eval import figures
+
+    seen, real = {}, figures.save
+
+    def save(fig, path, writer=None, tag=None):
+        seen["on"] = [ax.axison for ax in fig.axes]
+        return real(fig, path, writer, tag)
+
+    monkeypatch.setattr(figures, "save", save)
+    grid = np.zeros((20, 30), dtype=np.uint8)
+    run = np.stack([np.full(5, 10.0), np.linspace(2, 28, 5)], -1)
+    names = list("abcdefg")
+    figures.map_trajectories([("p", {n: (grid, [run], (10.0, 28.0)) for n in names})], names, str(tmp_path / "t.png"))
+    assert seen["on"] == [True] * 7 + [False] * 3  # 7 maps in two rows of 5, the last 3 cells empty
