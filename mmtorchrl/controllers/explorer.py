@@ -138,4 +138,5 @@ class ExplorerBaseline(torch.nn.Module):
         W = self.true_map.shape[1]
         path = torch.stack([path[:, 0], torch.remainder(path[:, 1], W)], -1)
         shift = torch.tensor([0.0, float(W)], dtype=path.dtype, device=path.device)
-        return all(bool(torch.cdist(path, seen + k * shift).min() > REACH + 1) for k in (-1, 0, 1))
+        copies = torch.cat([seen - shift, seen, seen + shift])
+        return bool(torch.cdist(path, copies).min() > REACH + 1)
