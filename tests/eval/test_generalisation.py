@@ -151,44 +151,45 @@ def test_the_results_table_shows_the_time_relative_to_the_planner():
     assert "vs planner@full_control: 1.75 [" in row[4] and "ratio of means 1.67x (2 pairs)" in row[4]
 
 
-def test_map_trajectories_draws_a_row_per_controller_and_leaves_missing_cells_empty(tmp_path, monkeypatch):
+@pytest.fixture
+def drawn_cells(monkeypatch):
+    """What figures.save is handed: the tag and, per cell, whether it is drawn and its lines' (x, y) points."""
+    from mmtorchrl.eval import figures
+
+    seen, real = {}, figures.save
+
+    def save(fig, path, writer=None, tag=None):
+        seen.update(tag=tag, axes=[(ax.axison, [ln.get_xydata().copy() for ln in ax.lines]) for ax in fig.axes])
+        return real(fig, path, writer, tag)
+
+    monkeypatch.setattr(figures, "save", save)
+    return seen
+
+
+def test_map_trajectories_draws_a_row_per_controller_and_leaves_missing_cells_empty(tmp_path, drawn_cells):
     """The generalisation figure: controllers in rows, maps in columns, each trajectory on its map
     (y along the map drawn horizontally)."""
     from mmtorchrl.eval import figures
 
-    saved, real = {}, figures.save
-
-    def save(fig, path, writer=None, tag=None):  # what each cell shows: drawn or not, its lines' (x, y) points
-        saved.update(tag=tag, axes=[(ax.axison, [ln.get_xydata().copy() for ln in ax.lines]) for ax in fig.axes])
-        return real(fig, path, writer, tag)
-
-    monkeypatch.setattr(figures, "save", save)
     grid = np.zeros((20, 30), dtype=np.uint8)
     grid[5:10, 12:15] = 1
     run = np.stack([np.full(40, 15.0), np.linspace(2, 28, 40), np.zeros(40)], -1)
     panels = [("planner", {"a": (grid, [run], (15.0, 28.0)), "b": (grid.T.copy(), [run[:, [1, 0, 2]]], (28.0, 15.0))}),
               ("policy", {"a": (grid, [run[:10]], (15.0, 28.0))})]
     figures.map_trajectories(panels, ["a", "b"], str(tmp_path / "t.png"), tag="generalisation_x")
-    assert (tmp_path / "t.png").stat().st_size > 0 and saved["tag"] == "generalisation_x"
-    axes = saved["axes"]
+    assert (tmp_path / "t.png").stat().st_size > 0 and drawn_cells["tag"] == "generalisation_x"
+    axes = drawn_cells["axes"]
     assert len(axes) == 4 and [on for on, _ in axes] == [True, True, True, False]  # policy has no run on map b
     line, goal = axes[0][1]
     assert np.allclose(line, run[:, [1, 0]]) and np.allclose(goal, [[28.0, 15.0]])  # (y, x) drawn
     assert len(axes[2][1][0]) == 10  # the policy's run as given (cut at its arrival by the protocol)
 
 
-def test_map_trajectories_wraps_many_maps_into_rows_of_at_most_five(tmp_path, monkeypatch):
+def test_map_trajectories_wraps_many_maps_into_rows_of_at_most_five(tmp_path, drawn_cells):
     from mmtorchrl.eval import figures
 
-    seen, real = {}, figures.save
-
-    def save(fig, path, writer=None, tag=None):
-        seen["on"] = [ax.axison for ax in fig.axes]
-        return real(fig, path, writer, tag)
-
-    monkeypatch.setattr(figures, "save", save)
     grid = np.zeros((20, 30), dtype=np.uint8)
     run = np.stack([np.full(5, 10.0), np.linspace(2, 28, 5)], -1)
     names = list("abcdefg")
     figures.map_trajectories([("p", {n: (grid, [run], (10.0, 28.0)) for n in names})], names, str(tmp_path / "t.png"))
-    assert seen["on"] == [True] * 7 + [False] * 3  # 7 maps in two rows of 5, the last 3 cells empty
+    assert [on for on, _ in drawn_cells["axes"]] == [True] * 7 + [False] * 3  # 7 maps in two rows of 5, 3 empty
