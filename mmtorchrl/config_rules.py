@@ -76,7 +76,7 @@ TRAIN_RULES = {
 
 EVALUATE_RULES = {
     "seed": "int>=0", "progress": "bool", "tensorboard": "bool", "evaluate.local.animation": "bool",
-    "device": "device", "backend": ("auto", "torch", "numba"),
+    "device": "device", "backend": ("auto", "torch", "numba"), "threads": "int>=1|null",
     "evaluate.local.targets": "list of xy", "evaluate.local.targets_translator": "list of xy",
     "evaluate.free_space.goal": "xy", "evaluate.localization.goal": "xy", "evaluate.timed_arrival.goal": "xy",
     "evaluate.channels.start": "xytheta", "evaluate.channels.worlds": "list of channel",

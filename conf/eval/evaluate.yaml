@@ -47,6 +47,8 @@ dp:                     # baseline:dp table (mmtorchrl.controllers.dp.DPSettings
 device: cpu             # cpu | cuda: envs and policies run there
 seed: 0                 # seeds every env (each protocol offsets it); same seed -> same JSON
 backend: auto           # obstacle integrator on CPU: auto | numba | torch
+threads: null           # torch's and numba's threads (null: their defaults, one per core; 1 beside another job, which
+                        # otherwise slows both several times over; float sums may round differently)
 progress: true          # tqdm progress bars over the control steps
 tensorboard: true       # figures (and headline numbers) also to TensorBoard under <run dir>/tensorboard
 

@@ -13,6 +13,7 @@ from mmtorchrl.config_rules import EVALUATE_RULES, check_config
 from mmtorchrl.controllers.params import BaselineParams
 from mmtorchrl.eval.protocols import Settings, resolve_policies, run_experiment
 from mmtorchrl.names import experiment_names
+from mmtorchrl.physics.obstacles import set_num_threads
 
 
 def _clean(x):
@@ -68,6 +69,8 @@ def prepare(cfg: DictConfig):
 def evaluate(cfg: DictConfig, out_dir: str) -> dict:
     """Run cfg.experiment (one name, a list, or 'all') for cfg.policies; returns {experiment: json path}."""
     names, entries, st, bparams, dparams = prepare(cfg)
+    if cfg.get("threads"):
+        set_num_threads(int(cfg.threads))
     writer = None
     if cfg.get("tensorboard", True):
         from torch.utils.tensorboard import SummaryWriter

@@ -87,6 +87,19 @@ def test_protocol_figures_have_the_paper_quantities(all_run):
         "fig2_policy_map_v"]
 
 
+def test_threads_sets_torch_and_numba_pools_and_null_leaves_them(tmp_path, monkeypatch):
+    import mmtorchrl.eval.runner as runner
+
+    calls = []
+    monkeypatch.setattr(runner, "set_num_threads", calls.append)
+    for threads, want in (("null", []), ("1", [1])):
+        cfg = _cfg("experiment=steering", "policies=[baseline@full_control]", f"threads={threads}", "tensorboard=false",
+                   "evaluate.steering.points=2")
+        evaluate(cfg, str(tmp_path / threads))
+        assert calls == want
+        calls.clear()
+
+
 @pytest.mark.slow
 def test_baseline_json_reproducible_under_seed(tmp_path):
     def run(seed, sub):
@@ -323,7 +336,7 @@ def test_fig4c_tensorboard_scalars_are_logged_at_1000_lambda(all_run):
 
 @pytest.mark.parametrize("override,field", [
     ("evaluate.local.runs=-1", "evaluate.local.runs"), ("seed=abc", "seed"), ("seed=-3", "seed"),
-    ("progress=nope", "progress"),
+    ("progress=nope", "progress"), ("threads=0", "threads"),
     ("evaluate.localization.lambdas=[0.1,-1]", "evaluate.localization.lambdas[1]"),
     ("evaluate.localization.lambdas=[]", "evaluate.localization.lambdas"),  # ran nothing, wrote an empty figure
     ("evaluate.channels.transport_duration=0", "evaluate.channels.transport_duration"),
