@@ -1,6 +1,6 @@
 # @package _global_
-# The rotor R=1 generalist with memory (agent.memory=gru): maps_rotor_R1's maps, channel settings and planner
-# demonstrations, recurrent TD3 on replayed windows
+# Shipped policy mmtorchrl/pretrained/maps_rotor_R1_gru.pt: the rotor R=1 generalist with memory (agent.memory=gru):
+# maps_rotor_R1's maps, channel settings and planner demonstrations, recurrent TD3 on replayed windows
 #   python train.py experiment=maps_rotor_R1_gru
 defaults:
   - _channel              # cnn_small encoder, 200-step episodes, the slower curriculum (T_d 3000)
