@@ -315,7 +315,8 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
     run = tmp_path / "run"
     # 4096 frames: on an idle 2-core machine ~3 s of training after the first checkpoint, so the kill lands in
     # training (the final checkpoint, then the summary and plots, come later)
-    launched = TINY + ["motor=rotor", "collector.total_frames=4096", "train.checkpoint.every_frames=64",
+    total = 4096
+    launched = TINY + ["motor=rotor", f"collector.total_frames={total}", "train.checkpoint.every_frames=64",
                        "train.eval.every_frames=0", "train.logger.backend=none", f"hydra.run.dir={run}"]
     p = _train_py(launched, tmp_path)
     last = run / "checkpoints" / "last.pt"
@@ -327,7 +328,7 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
     p.send_signal(signal.SIGKILL)
     p.wait()
     frames = load_checkpoint(last)["frames"]
-    assert 64 <= frames < 4096
+    assert 64 <= frames < total
     # what a kill during a write leaves: a temporary file beside last.pt, which nothing reads
     (run / "checkpoints" / ".last.pt.tmp999999").write_bytes(b"half a checkpoint")
     twin = tmp_path / "twin"
@@ -336,22 +337,23 @@ def test_kill_9_at_a_random_moment_then_resume_alone_finishes_the_run_as_launche
     out = q.communicate(timeout=300)[0]
     assert q.returncode == 0, out[-3000:]
     ck = load_checkpoint(last)
-    assert ck["frames"] == 4096 and ck["meta"]["motor"] == "rotor" and ck["config"]["env"]["num_envs"] == 8
+    assert ck["frames"] == total and ck["meta"]["motor"] == "rotor" and ck["config"]["env"]["num_envs"] == 8
     assert sorted(f.name for f in (run / "checkpoints").iterdir()) == ["best.pt", "last.pt"]
     assert not (run / "outputs").exists() and not (tmp_path / "outputs").exists()  # no second run dir
     # the same checkpoint resumed again (in-process, from the copy) gives the same weights
-    tr = Trainer(cfg("motor=rotor", "collector.total_frames=4096", "train.checkpoint.every_frames=64",
+    tr = Trainer(cfg("motor=rotor", f"collector.total_frames={total}", "train.checkpoint.every_frames=64",
                       "train.eval.every_frames=0", "train.logger.backend=none", f"resume={twin}"), run_dir=twin)
     assert tr.frames == frames
     tr.run()
     a, b = _actor(last), _actor(twin / "checkpoints" / "last.pt")
     assert all(torch.equal(a[k], b[k]) for k in a)
     # overrides given with resume= apply on top of the run's own: a larger total extends it
-    q = _train_py([f"resume={run}", "collector.total_frames=4608"], tmp_path)
+    q = _train_py([f"resume={run}", f"collector.total_frames={total + 512}"], tmp_path)
     out = q.communicate(timeout=300)[0]
     assert q.returncode == 0, out[-3000:]
     ck = load_checkpoint(last)
-    assert ck["frames"] == 4608 and ck["meta"]["motor"] == "rotor" and "collector.total_frames=4608" in ck["overrides"]
+    assert ck["frames"] == total + 512 and ck["meta"]["motor"] == "rotor"
+    assert f"collector.total_frames={total + 512}" in ck["overrides"]
 
 
 def test_resume_argv_relaunches_with_the_runs_overrides_and_these_on_top(tmp_path):
