@@ -117,18 +117,22 @@ def make_collector(cfg, train_env, policy, total_frames: int, device="cpu"):
                      auto_register_policy_transforms=False)
 
 
+def replay_items(cfg, capacity: int, memory: bool = False) -> tuple[int, int]:
+    """(storage items, items per sample) of a buffer holding `capacity` steps and sampling agent.batch_size
+    steps: with `memory` the items are windows of replay.seq_len steps."""
+    per_item = int(cfg.replay.seq_len) if memory else 1
+    return max(capacity // per_item, 1), max(int(cfg.agent.batch_size) // per_item, 1)
+
+
 def make_replay_buffer(cfg, device="cpu", memory: bool = False):
     """Prioritized (TensorDictPrioritizedReplayBuffer) or uniform replay on a LazyTensorStorage. With
     `memory`, the items are SequenceRelabeller's windows: capacity / seq_len of them, batch_size /
     seq_len per sample, so a sample holds agent.batch_size learning steps."""
-    r = cfg.replay
-    cap, bs = int(r.capacity), int(cfg.agent.batch_size)
-    if memory:
-        seq = int(r.seq_len)
-        if bs % seq:
-            raise ConfigError(f"agent.batch_size: with agent.memory it counts learning steps in windows of "
-                              f"replay.seq_len={seq}, so it must be a multiple of it; got {bs}")
-        cap, bs = max(cap // seq, 1), bs // seq
+    r, bs = cfg.replay, int(cfg.agent.batch_size)
+    if memory and bs % int(r.seq_len):
+        raise ConfigError(f"agent.batch_size: with agent.memory it counts learning steps in windows of "
+                          f"replay.seq_len={int(r.seq_len)}, so it must be a multiple of it; got {bs}")
+    cap, bs = replay_items(cfg, int(r.capacity), memory)
     storage = LazyTensorStorage(cap, device=device)
     if r.prioritized:
         return TensorDictPrioritizedReplayBuffer(alpha=float(r.alpha), beta=float(r.beta), eps=float(r.eps),

@@ -30,7 +30,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import set_recurrent_mode
 
 from mmtorchrl.agents.checkpoint import load_replay_state, replay_state
-from mmtorchrl.agents.factories import make_collector, ou_noise
+from mmtorchrl.agents.factories import make_collector, ou_noise, replay_items
 from mmtorchrl.config_rules import check_given
 from mmtorchrl.errors import ConfigError, shown
 
@@ -113,9 +113,8 @@ def make_imitation(cfg, env, actor, device="cpu", recurrent: bool = False) -> Im
         return None
     buffer = None
     if capacity > 0:  # BC's own uniform batch of labelled real transitions (recurrent: windows of them)
-        per_item = int(cfg.replay.seq_len) if recurrent else 1  # as the replay counts: capacity and batch in steps
-        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(max(1, capacity // per_item), device=device),
-                                        batch_size=max(1, int(cfg.agent.batch_size) // per_item))
+        items, batch = replay_items(cfg, capacity, recurrent)  # counted in steps, as the replay's
+        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(items, device=device), batch_size=batch)
     return Imitation(cfg, env, actor, frames, label, bc_weight, buffer, pretrain, device, recurrent)
 
 

@@ -22,7 +22,7 @@ from mmtorchrl.agents import (
     with_step_init,
 )
 from mmtorchrl.agents.checkpoint import export_policy, load_checkpoint
-from mmtorchrl.agents.factories import add_memory_primer, make_loss
+from mmtorchrl.agents.factories import add_memory_primer, make_loss, make_replay_buffer, replay_items
 from mmtorchrl.agents.trainer import Trainer, train
 from mmtorchrl.envs import MotorEnv
 from mmtorchrl.envs.rollout import rollout
@@ -214,6 +214,17 @@ def test_masked_steps_do_not_move_the_loss():
 
 
 @pytest.mark.slow  # builds three trainers
+def test_replay_and_bc_buffers_count_capacity_and_batch_in_learning_steps():
+    """With memory the replay (and BC's own buffer, by the same replay_items) holds windows of replay.seq_len
+    steps: capacity / seq_len of them, agent.batch_size / seq_len per sample; without, single transitions."""
+    c = cfg("agent.memory=gru", "replay.seq_len=4", "agent.batch_size=16", "replay.capacity=1000")
+    assert replay_items(c, 1000, memory=True) == (250, 4)
+    assert replay_items(c, 1000, memory=False) == (1000, 16)
+    assert replay_items(c, 2, memory=True) == (1, 4)  # never an empty storage
+    rb = make_replay_buffer(c, memory=True)
+    assert rb.storage.max_size == 250 and rb.batch_size == 4
+
+
 def test_memory_config_errors_are_one_line(tmp_path):
     base = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30",
             "world.width=40", "agent.memory=gru", "agent.mlp_hidden=[32,32]"]
