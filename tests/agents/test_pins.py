@@ -41,13 +41,6 @@ RUNS = {
 }
 
 
-def _pinned_threads_env() -> dict:
-    """The subprocess's environment without the OMP_NUM_THREADS that tests/conftest.py gives xdist workers:
-    the pinned results were computed with torch's default thread count, and a convolution's float sums
-    differ in their last bits with another count."""
-    return {**{k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}, "RL_WARNINGS": "0"}
-
-
 REL, ABS = 1e-3, 1e-6  # float32 sums round differently on CPUs with other vector units (AVX2, AVX-512): up to ~2e-4
 
 
@@ -137,8 +130,9 @@ def test_every_protocol_on_the_tiny_budget_reproduces_its_pinned_results(tmp_pat
     pinned = "[policy_maps,steering,local,free_space,localization,channels,timed_arrival]"  # the paper's protocols
     p = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), f"experiment={pinned}", "evaluate=tiny",
                         f"policies=[{','.join(policies)}]", "progress=false", "tensorboard=false",
+                        "threads=1",  # one thread: as fast beside other jobs as alone; its float sums match to REL
                         f"hydra.run.dir={out}"], cwd=tmp_path, capture_output=True, text=True, timeout=1500,
-                       env=_pinned_threads_env())
+                       env={**os.environ, "RL_WARNINGS": "0"})
     assert p.returncode == 0, p.stderr[-3000:]
     got = {d.name: _clean(json.loads((d / "results.json").read_text())) for d in sorted(out.iterdir())
            if (d / "results.json").is_file()}
