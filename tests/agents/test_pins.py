@@ -1,5 +1,5 @@
-"""Behaviour pins: seeded results that a refactor must reproduce (to float32 rounding: other CPUs' vector units
-sum in another order, `REL`; on the CPU that recorded them, digit for digit).
+"""Behaviour pins: seeded results that a refactor must reproduce (to float32 rounding, `REL`: other CPUs' vector
+units and other thread counts sum in another order).
 
 - `pins/evaluate_tiny.json`: the results.json of each of the paper's protocols (`evaluate.py evaluate=tiny`)
   over every shipped policy and the classical baselines.
