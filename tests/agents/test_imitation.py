@@ -311,7 +311,7 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
     assert make_imitation(cfg(), None, None) is None
     off = OmegaConf.to_container(cfg().imitation)
     names = mmtorchrl.list_pretrained()
-    assert len(names) == 21
+    assert len(names) == 22
     with_demonstrations = 0
     for name in names:
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
@@ -329,4 +329,4 @@ def test_every_recipe_imitates_as_its_shipped_policy_was_trained():
         # the same number of collected batches (square_full_control's ${imitation.frames} ends within one)
         batches = [-(-c["collector"]["total_frames"] // c["collector"]["frames_per_batch"]) for c in (recipe, trained)]
         assert batches[0] == batches[1], (name, batches)
-    assert with_demonstrations == 19  # all but free_translator and maps_translator
+    assert with_demonstrations == 20  # all but free_translator and maps_translator

@@ -40,8 +40,9 @@ def test_the_shipped_line_up_is_listed():
     line_up |= {"free_rotor_R1", "free_rotor_R3", "free_rotor_R5", "square_rotor_R1", "square_rotor_R5",
                "cross_rotor_R1", "cross_rotor_R5", "timed_rotor_R5"}
     line_up |= {"maps_full_control", "maps_rotor_R1", "maps_translator"}  # the generalists, trained on generated maps
-    line_up |= {"maps_full_control_gru", "maps_rotor_R1_gru"}  # the generalists with memory (a GRU)
-    assert set(NAMES) == line_up and len(NAMES) == 21  # the whole line-up, nothing missing
+    # the generalists with memory (a GRU)
+    line_up |= {"maps_full_control_gru", "maps_rotor_R1_gru", "maps_translator_gru"}
+    assert set(NAMES) == line_up and len(NAMES) == 22  # the whole line-up, nothing missing
 
 
 QUICK = ("free_full_control", "free_rotor_R1", "free_translator", "square_rotor_R1")  # each motor type, and a map
