@@ -351,4 +351,5 @@ def test_policy_specs_the_os_cannot_look_up_are_one_line():
         with pytest.raises(ConfigError, match=r"^policies\[2\]: .* is neither a checkpoint file or run dir nor a "
                                               r"shipped policy") as err:
             check_policy_spec(spec, "policies[2]")
-        assert len(str(err.value)) < 600  # one short line, whatever the name's length
+        allowed = ", ".join(mmtorchrl.list_pretrained())  # the message lists the shipped names
+        assert "\n" not in str(err.value) and len(str(err.value)) < 300 + len(allowed)  # the name cut short
