@@ -213,7 +213,6 @@ def test_masked_steps_do_not_move_the_loss():
     assert abs(value_loss(inside) - ref) > 1e-3
 
 
-@pytest.mark.slow  # builds three trainers
 def test_replay_and_bc_buffers_count_capacity_and_batch_in_learning_steps():
     """With memory the replay (and BC's own buffer, by the same replay_items) holds windows of replay.seq_len
     steps: capacity / seq_len of them, agent.batch_size / seq_len per sample; without, single transitions."""
@@ -225,6 +224,7 @@ def test_replay_and_bc_buffers_count_capacity_and_batch_in_learning_steps():
     assert rb.storage.max_size == 250 and rb.batch_size == 4
 
 
+@pytest.mark.slow  # builds three trainers
 def test_memory_config_errors_are_one_line(tmp_path):
     base = ["experiment=maps_full_control", "imitation=none", "world.family=maze", "world.maps=2", "world.height=30",
             "world.width=40", "agent.memory=gru", "agent.mlp_hidden=[32,32]"]
